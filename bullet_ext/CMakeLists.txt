@@ -1,0 +1,37 @@
+# The library: geometry and model kernels (Eigen only) plus the thin Bullet adapter.
+add_library(bullet_ext
+  src/polyhedron.cpp
+  src/polygon.cpp
+  src/overlap3d.cpp
+  src/overlap2d.cpp
+  src/potential.cpp
+  src/contact.cpp
+  src/bullet_shapes.cpp
+)
+add_library(bullet_ext::bullet_ext ALIAS bullet_ext)
+target_include_directories(bullet_ext PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(bullet_ext PUBLIC BT_USE_DOUBLE_PRECISION)
+target_include_directories(bullet_ext PUBLIC ${BULLET_INCLUDE_DIRS})
+target_link_libraries(bullet_ext PUBLIC Eigen3::Eigen ${BULLET_LINK_LIBRARIES}
+                      PRIVATE $<BUILD_INTERFACE:bullet_ext_warnings>)
+set_target_properties(bullet_ext PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME bullet_ext)
+
+# Install rules and an exported package, for find_package(bullet_ext).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS bullet_ext EXPORT bullet_extTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/bullet_ext DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT bullet_extTargets NAMESPACE bullet_ext::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bullet_ext)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/bullet_extConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/bullet_extConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bullet_ext)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/bullet_extConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/bullet_extConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/bullet_extConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/bullet_ext)

@@ -1,0 +1,68 @@
+// The overlap of two convex polyhedra: the geometric kernel of the 3D contact model.
+//
+// O = A ∩ B is a convex polyhedron. Its boundary has two parts: G_A, the part of A's
+// surface inside B, and G_B, the part of B's surface inside A. The kernel returns
+//   V    = vol(O),
+//   S_A  = ∫_{G_A} n dS,   M_A = ∫_{G_A} x × n dS   (x about A's frame origin),
+//   S_B  = ∫_{G_B} n dS,   M_B = ∫_{G_B} x × n dS,
+// and the centroid of O, all expressed in A's frame. n is O's outward normal, which on
+// G_A is A's outward normal and on G_B is B's. O is closed, so S_A + S_B = 0 and
+// M_A + M_B = 0 up to round-off; V's gradients are ∂V/∂x_A = S_A and ∂V/∂θ_A = M_A.
+//
+// Method (no case analysis): each face of A is clipped by the half-spaces of B, and each
+// face of B by the half-spaces of A (Sutherland-Hodgman). The surviving polygons are
+// exactly ∂O; each polygon contributes its area vector and moment to its own side, and its
+// cone to the reference point to V and to the centroid. All sums are taken relative to a
+// point on ∂O, so shallow overlaps keep their relative precision.
+//
+// Edge cases (numbered as the tests refer to them):
+//   1. Separated or touching (a face plane of either body has the other wholly on or
+//      outside it, or V at most kTouchingVolume of the smaller body): overlapping = false,
+//      every output zero. Touching is not overlapping.
+//   2. Coplanar faces with the same outward normal lie on both bodies; such a face is
+//      counted once, on A's side (a face of B within the tolerance of A's plane is dropped).
+//   3. One body wholly inside the other, or identical bodies at identical poses: ∂O lies on
+//      one body, S_A = S_B = 0 and contained = true: no restoring force (the model's limit).
+//   4. The tolerance for "on a plane" is kPlaneTolerance times the larger body size.
+//   5. Without the volume (OverlapQuery3::volume false) only G_B is clipped: S_B and M_B are
+//      exact, S_A = -S_B and M_A = -M_B by closure, V and the centroid are not computed, and
+//      contained is not detected.
+//
+// The kernel never allocates and never throws; its scratch is on the stack, sized by the
+// capacity limits of polyhedron.h.
+#pragma once
+
+#include <bullet_ext/polyhedron.h>
+
+namespace bullet_ext {
+
+inline constexpr double kPlaneTolerance = 1e-12;
+inline constexpr double kTouchingVolume = 1e-20;
+
+struct OverlapQuery3 {
+  bool volume = true;  // volume and centroid; needs both sides of ∂O
+};
+
+struct Overlap3 {
+  bool overlapping = false;
+  bool contained = false;       // ∂O lies wholly on one body (edge case 3)
+  double volume = 0.0;
+  Vec3 p_AC_A = Vec3::Zero();   // centroid of O, in A
+  Vec3 S_A = Vec3::Zero();      // area vector of G_A, in A
+  Vec3 S_B = Vec3::Zero();      // area vector of G_B, in A
+  Vec3 M_A = Vec3::Zero();      // moment of G_A about A's origin, in A
+  Vec3 M_B = Vec3::Zero();      // moment of G_B about A's origin, in A
+  double area_A = 0.0;          // scalar areas of G_A and G_B
+  double area_B = 0.0;
+};
+
+// The overlap of A and B, B posed in A by X_AB.
+Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                         const OverlapQuery3& query = {});
+
+// The early-out alone: true when a cheap test proves A and B do not overlap (bounding
+// spheres, then every face plane of both bodies as a separating axis). False means
+// "maybe overlapping".
+bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB);
+
+}  // namespace bullet_ext

@@ -1,0 +1,67 @@
+// Convex polyhedra in their own body frame: the 3D shape the overlap kernel reads.
+//
+// A ConvexPolyhedron is built once, validated, and then only read. Building allocates;
+// the kernels never do. Faces are maximal: coplanar facets of the input are merged, so
+// every face has its own plane and a face's vertices are listed counter-clockwise seen
+// from outside.
+//
+// Preconditions of the builders (each violation throws InvalidInput naming the input):
+//   1. every coordinate is finite;
+//   2. the points span a volume: at least 4 points, not all coplanar (relative
+//      tolerance 1e-9 of the size);
+//   3. the hull has at most kMaxPolyhedronVertices vertices, kMaxPolyhedronFaces faces
+//      and kMaxFaceVertices vertices per face (the kernels' fixed scratch is sized by
+//      these limits, see overlap3d.h).
+#pragma once
+
+#include <bullet_ext/math.h>
+
+#include <vector>
+
+namespace bullet_ext {
+
+// Capacity limits, chosen so that the kernels' stack scratch stays below ~32 KiB:
+// a clipped face holds at most kMaxFaceVertices + kMaxPolyhedronFaces vertices.
+inline constexpr int kMaxPolyhedronVertices = 256;
+inline constexpr int kMaxPolyhedronFaces = 128;
+inline constexpr int kMaxFaceVertices = 64;
+
+// A face plane: points x of the face satisfy n·x = d; n is the outward unit normal.
+struct Plane3 {
+  Vec3 n = Vec3::UnitZ();
+  double d = 0.0;
+  double signedDistance(const Vec3& x) const { return n.dot(x) - d; }
+};
+
+struct ConvexPolyhedron {
+  std::vector<Vec3> vertices;     // body frame
+  std::vector<Plane3> planes;     // one per face
+  std::vector<int> faceStart;     // face f uses faceVertices[faceStart[f] .. faceStart[f+1])
+  std::vector<int> faceVertices;  // vertex indices, counter-clockwise about the outward normal
+
+  double volume = 0.0;
+  Vec3 centroid = Vec3::Zero();      // of the solid
+  Vec3 boundingCenter = Vec3::Zero();
+  double boundingRadius = 0.0;       // every vertex lies within this of boundingCenter
+  double size = 0.0;                 // largest vertex distance from the centroid
+
+  int numVertices() const { return static_cast<int>(vertices.size()); }
+  int numFaces() const { return static_cast<int>(planes.size()); }
+  int faceSize(int f) const { return faceStart[f + 1] - faceStart[f]; }
+  const int* face(int f) const { return faceVertices.data() + faceStart[f]; }
+};
+
+// The convex hull of a point cloud (body frame). Coplanar facets are merged; interior and
+// duplicate points are dropped. Throws InvalidInput; `what` names the input in messages.
+ConvexPolyhedron makeConvexHull(const std::vector<Vec3>& points, const std::string& what = "hull");
+
+// An axis-aligned box centred on the body origin. Half extents must be positive and finite.
+ConvexPolyhedron makeBox(const Vec3& halfExtents, const std::string& what = "box");
+
+// A polyhedron from explicit faces (each a list of vertex indices counter-clockwise about
+// the outward normal). Checks convexity and closure; merges nothing.
+ConvexPolyhedron makePolyhedronFromFaces(const std::vector<Vec3>& vertices,
+                                         const std::vector<std::vector<int>>& faces,
+                                         const std::string& what = "polyhedron");
+
+}  // namespace bullet_ext

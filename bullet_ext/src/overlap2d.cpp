@@ -1,0 +1,220 @@
+// The 2D overlap kernel: clip each polygon's edges by the other's half-planes and integrate.
+#include <bullet_ext/overlap2d.h>
+
+#include <algorithm>
+#include <cstdint>
+
+namespace bullet_ext {
+namespace {
+
+constexpr int kMaskWords = (kMaxPolygonVertices + 63) / 64;
+
+struct EdgeMask {
+  uint64_t w[kMaskWords];
+  void clear() {
+    for (uint64_t& x : w) x = 0;
+  }
+  void set(int i) { w[i >> 6] |= uint64_t{1} << (i & 63); }
+};
+
+struct Line {
+  Vec2 n;
+  double d;
+  double signedDistance(const Vec2& x) const { return n.dot(x) - d; }
+};
+
+struct InsideA {
+  double tol;
+  bool operator()(double d) const { return d <= tol; }
+};
+struct InsideB {
+  double tol;
+  bool operator()(double d) const { return d < -tol; }
+};
+
+// Running sums over the segments of ∂O relative to a reference point on ∂O. A segment
+// a -> b of a counter-clockwise boundary has area vector b_j n_j = (e_y, -e_x), e = b - a,
+// and by Green's theorem contributes cross(a', b')/2 to the area and
+// cross(a', b') (a' + b')/6 to the first moment of area.
+struct SideSums {
+  Vec2 S = Vec2::Zero();
+  double M = 0.0;  // about ref
+  double length = 0.0;
+};
+
+struct Integrator {
+  bool haveRef = false;
+  Vec2 ref = Vec2::Zero();
+  double area = 0.0;
+  Vec2 firstMoment = Vec2::Zero();
+
+  void add(const Vec2& a, const Vec2& b, const Vec2& n, SideSums& side, bool withArea) {
+    if (!haveRef) {
+      ref = a;
+      haveRef = true;
+    }
+    const Vec2 e = b - a;
+    const Vec2 bn(e.y(), -e.x());
+    const Vec2 a1 = a - ref, b1 = b - ref;
+    side.S += bn;
+    side.M += cross2(0.5 * (a1 + b1), bn);
+    side.length += n.dot(bn);
+    if (withArea) {
+      const double c = cross2(a1, b1);
+      area += 0.5 * c;
+      firstMoment += c * (a1 + b1) / 6.0;
+    }
+  }
+};
+
+// Clip each edge of P (vertices in A's frame) by the lines of the other polygon that its
+// endpoints lie outside of. A surviving edge whose start was cut is where a chain of ∂O on
+// this side begins; one whose end was cut is where it ends.
+template <class Inside>
+void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask* outside,
+               const Line* lines, Inside inside, Integrator& integ, SideSums& side, bool withArea,
+               int* chains, Vec2* entry, Vec2* exit) {
+  for (int i = 0; i < nv; ++i) {
+    const int j = (i + 1 == nv) ? 0 : i + 1;
+    const Vec2& a = verts[i];
+    const Vec2& b = verts[j];
+    double t0 = 0.0, t1 = 1.0;
+    bool empty = false;
+    bool cutStart = false, cutEnd = false;
+    for (int w = 0; w < kMaskWords && !empty; ++w) {
+      uint64_t bits = outside[i].w[w] | outside[j].w[w];
+      while (bits) {
+        const int k = (w << 6) + __builtin_ctzll(bits);
+        bits &= bits - 1;
+        const double da = lines[k].signedDistance(a);
+        const double db = lines[k].signedDistance(b);
+        const bool ia = inside(da), ib = inside(db);
+        if (!ia && !ib) {
+          empty = true;
+          break;
+        }
+        if (ia && ib) continue;
+        const double t = std::clamp(da / (da - db), 0.0, 1.0);
+        if (ia) {
+          if (t < t1) t1 = t;
+          cutEnd = true;
+        } else {
+          if (t > t0) t0 = t;
+          cutStart = true;
+        }
+      }
+    }
+    if (empty || !(t1 > t0)) continue;
+    const Vec2 p0 = a + t0 * (b - a);
+    const Vec2 p1 = a + t1 * (b - a);
+    integ.add(p0, p1, normals[i], side, withArea);
+    if (cutStart) {
+      ++*chains;
+      *entry = p0;
+    }
+    if (cutEnd) *exit = p1;
+  }
+}
+
+struct Frames {
+  Vec2 vB[kMaxPolygonVertices];
+  Vec2 nB[kMaxPolygonVertices];
+  Line lB[kMaxPolygonVertices];
+  Line lA[kMaxPolygonVertices];
+  EdgeMask outA[kMaxPolygonVertices];
+  EdgeMask outB[kMaxPolygonVertices];
+};
+
+bool separatedOrFill(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB, double tol,
+                     Frames& fr) {
+  const Vec2 c = X_AB * B.boundingCenter - A.boundingCenter;
+  const double r = A.boundingRadius + B.boundingRadius;
+  if (c.squaredNorm() >= r * r) return true;
+  const int nA = A.numVertices(), nB = B.numVertices();
+  for (int j = 0; j < nB; ++j) {
+    fr.vB[j] = X_AB * B.vertices[j];
+    fr.nB[j] = X_AB.R * B.normals[j];
+    fr.lB[j] = {fr.nB[j], B.offsets[j] + fr.nB[j].dot(X_AB.p)};
+    fr.outB[j].clear();
+  }
+  for (int i = 0; i < nA; ++i) {
+    fr.lA[i] = {A.normals[i], A.offsets[i]};
+    fr.outA[i].clear();
+  }
+  for (int i = 0; i < nA; ++i) {
+    bool allOut = true;
+    for (int j = 0; j < nB; ++j) {
+      if (fr.lA[i].signedDistance(fr.vB[j]) >= -tol) {
+        fr.outB[j].set(i);
+      } else {
+        allOut = false;
+      }
+    }
+    if (allOut) return true;
+  }
+  for (int k = 0; k < nB; ++k) {
+    bool allOut = true;
+    for (int i = 0; i < nA; ++i) {
+      const double d = fr.lB[k].signedDistance(A.vertices[i]);
+      if (d > tol) fr.outA[i].set(k);
+      if (d < -tol) allOut = false;
+    }
+    if (allOut) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool provablySeparated2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB) {
+  Frames fr;
+  return separatedOrFill(A, B, X_AB, kPlaneTolerance * std::max(A.size, B.size), fr);
+}
+
+Overlap2 computeOverlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
+                         const OverlapQuery2& query) {
+  Overlap2 out;
+  const double tol = kPlaneTolerance * std::max(A.size, B.size);
+  Frames fr;
+  if (separatedOrFill(A, B, X_AB, tol, fr)) return out;
+
+  Integrator integ;
+  SideSums sideA, sideB;
+  int chainsA = 0, chainsB = 0;
+  Vec2 gA, hA, g, h;
+  if (query.area) {
+    clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.outA, fr.lB, InsideA{tol},
+              integ, sideA, true, &chainsA, &gA, &hA);
+  }
+  clipEdges(fr.vB, B.numVertices(), fr.nB, fr.outB, fr.lA, InsideB{tol}, integ, sideB, query.area,
+            &chainsB, &g, &h);
+
+  if (query.area) {
+    if (!(integ.area > kTouchingArea * std::min(A.area, B.area))) return out;
+    out.area = integ.area;
+    out.p_AC_A = integ.ref + integ.firstMoment / integ.area;
+    out.S_A = sideA.S;
+    out.M_A = cross2(integ.ref, sideA.S) + sideA.M;
+    const double total = sideA.length + sideB.length;
+    out.contained = sideA.length <= 1e-12 * total || sideB.length <= 1e-12 * total;
+  } else {
+    if (!(sideB.length > kTouchingArea * std::min(A.size, B.size))) return out;
+  }
+  out.overlapping = true;
+  out.S_B = sideB.S;
+  out.M_B = cross2(integ.ref, sideB.S) + sideB.M;
+  out.length_A = sideA.length;
+  out.length_B = sideB.length;
+  out.chainsB = chainsB;
+  if (chainsB == 1) {
+    out.g_A = g;
+    out.h_A = h;
+  }
+  if (!query.area) {
+    out.S_A = -out.S_B;
+    out.M_A = -out.M_B;
+  }
+  return out;
+}
+
+}  // namespace bullet_ext

@@ -1,0 +1,288 @@
+// Building and validating convex polyhedra (allocates; runs once per shape).
+#include <bullet_ext/polyhedron.h>
+
+#include <LinearMath/btConvexHullComputer.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <utility>
+
+namespace bullet_ext {
+namespace {
+
+constexpr double kCoplanarTolerance = 1e-9;  // relative to the size, for merging and checks
+
+std::string fmt(const Vec3& v) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return s.str();
+}
+
+void requireFinite(const std::vector<Vec3>& points, const std::string& what) {
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) {
+      throw InvalidInput(what + ": vertex " + std::to_string(i) + " is not finite: " +
+                         fmt(points[i]));
+    }
+  }
+}
+
+// Counter-clockwise 2D hull (Andrew's monotone chain) of indexed points; collinear points
+// are dropped. Returns indices into `idx`'s referents.
+std::vector<int> hull2d(std::vector<std::pair<Vec2, int>> pts, double tol) {
+  std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) {
+    return a.first.x() < b.first.x() || (a.first.x() == b.first.x() && a.first.y() < b.first.y());
+  });
+  pts.erase(std::unique(pts.begin(), pts.end(),
+                        [&](const auto& a, const auto& b) { return (a.first - b.first).norm() <= tol; }),
+            pts.end());
+  const int n = static_cast<int>(pts.size());
+  if (n < 3) return {};
+  std::vector<int> h(2 * static_cast<size_t>(n));
+  int k = 0;
+  auto turn = [&](int o, int a, int b) {
+    return cross2(pts[a].first - pts[o].first, pts[b].first - pts[o].first);
+  };
+  std::vector<int> chain(2 * static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    while (k >= 2 && turn(chain[k - 2], chain[k - 1], i) <= tol * tol) --k;
+    chain[k++] = i;
+  }
+  for (int i = n - 2, t = k + 1; i >= 0; --i) {
+    while (k >= t && turn(chain[k - 2], chain[k - 1], i) <= tol * tol) --k;
+    chain[k++] = i;
+  }
+  std::vector<int> out;
+  for (int i = 0; i < k - 1; ++i) out.push_back(pts[chain[i]].second);
+  return out;
+}
+
+// Plane of a face loop by Newell's method, the offset averaged over its vertices.
+Plane3 fitPlane(const std::vector<Vec3>& v, const int* idx, int count) {
+  Vec3 n = Vec3::Zero();
+  Vec3 mean = Vec3::Zero();
+  for (int i = 0; i < count; ++i) {
+    const Vec3& a = v[idx[i]];
+    const Vec3& b = v[idx[(i + 1) % count]];
+    n += a.cross(b);
+    mean += a;
+  }
+  mean /= count;
+  Plane3 plane;
+  const double len = n.norm();
+  plane.n = len > 0 ? Vec3(n / len) : Vec3::UnitZ();
+  plane.d = plane.n.dot(mean);
+  return plane;
+}
+
+// Mass properties, bounds and capacity checks of a polyhedron whose faces are set.
+void finish(ConvexPolyhedron& P, const std::string& what) {
+  if (P.numVertices() > kMaxPolyhedronVertices) {
+    throw InvalidInput(what + ": " + std::to_string(P.numVertices()) + " hull vertices, more than " +
+                       std::to_string(kMaxPolyhedronVertices) + " supported");
+  }
+  if (P.numFaces() > kMaxPolyhedronFaces) {
+    throw InvalidInput(what + ": " + std::to_string(P.numFaces()) + " hull faces, more than " +
+                       std::to_string(kMaxPolyhedronFaces) + " supported");
+  }
+  for (int f = 0; f < P.numFaces(); ++f) {
+    if (P.faceSize(f) > kMaxFaceVertices) {
+      throw InvalidInput(what + ": face " + std::to_string(f) + " has " +
+                         std::to_string(P.faceSize(f)) + " vertices, more than " +
+                         std::to_string(kMaxFaceVertices) + " supported");
+    }
+  }
+  // Volume and centroid: cones from a vertex to every face, fanned into tetrahedra.
+  const Vec3 o = P.vertices[0];
+  double V = 0;
+  Vec3 c = Vec3::Zero();
+  for (int f = 0; f < P.numFaces(); ++f) {
+    const int* idx = P.face(f);
+    const Vec3 a = P.vertices[idx[0]] - o;
+    for (int i = 1; i + 1 < P.faceSize(f); ++i) {
+      const Vec3 b = P.vertices[idx[i]] - o;
+      const Vec3 d = P.vertices[idx[i + 1]] - o;
+      const double vt = a.dot(b.cross(d)) / 6.0;
+      V += vt;
+      c += vt * (a + b + d) / 4.0;
+    }
+  }
+  Vec3 lo = P.vertices[0], hi = P.vertices[0];
+  for (const Vec3& v : P.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const double extent = (hi - lo).norm();
+  if (!(V > kCoplanarTolerance * extent * extent * extent)) {
+    throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
+  }
+  P.volume = V;
+  P.centroid = o + c / V;
+  P.boundingCenter = 0.5 * (lo + hi);
+  P.boundingRadius = 0;
+  P.size = 0;
+  for (const Vec3& v : P.vertices) {
+    P.boundingRadius = std::max(P.boundingRadius, (v - P.boundingCenter).norm());
+    P.size = std::max(P.size, (v - P.centroid).norm());
+  }
+}
+
+}  // namespace
+
+ConvexPolyhedron makePolyhedronFromFaces(const std::vector<Vec3>& vertices,
+                                         const std::vector<std::vector<int>>& faces,
+                                         const std::string& what) {
+  requireFinite(vertices, what);
+  if (vertices.size() < 4 || faces.size() < 4) {
+    throw InvalidInput(what + ": a polyhedron needs at least 4 vertices and 4 faces, got " +
+                       std::to_string(vertices.size()) + " and " + std::to_string(faces.size()));
+  }
+  ConvexPolyhedron P;
+  P.vertices = vertices;
+  P.faceStart.push_back(0);
+  std::map<std::pair<int, int>, int> edges;
+  for (size_t f = 0; f < faces.size(); ++f) {
+    const auto& loop = faces[f];
+    if (loop.size() < 3) throw InvalidInput(what + ": face " + std::to_string(f) + " has fewer than 3 vertices");
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const int a = loop[i], b = loop[(i + 1) % loop.size()];
+      if (a < 0 || a >= static_cast<int>(vertices.size())) {
+        throw InvalidInput(what + ": face " + std::to_string(f) + " names vertex " +
+                           std::to_string(a) + ", out of range");
+      }
+      if (++edges[{a, b}] > 1) {
+        throw InvalidInput(what + ": edge " + std::to_string(a) + "->" + std::to_string(b) +
+                           " is used twice in the same direction (faces not consistently oriented)");
+      }
+      P.faceVertices.push_back(a);
+    }
+    P.faceStart.push_back(static_cast<int>(P.faceVertices.size()));
+  }
+  for (const auto& [e, count] : edges) {
+    if (!edges.count({e.second, e.first})) {
+      throw InvalidInput(what + ": edge " + std::to_string(e.first) + "->" + std::to_string(e.second) +
+                         " has no opposite edge: the surface is not closed");
+    }
+  }
+  for (size_t f = 0; f < faces.size(); ++f) {
+    P.planes.push_back(fitPlane(P.vertices, P.face(static_cast<int>(f)), P.faceSize(static_cast<int>(f))));
+  }
+  finish(P, what);
+  // Convexity: every vertex on or behind every face plane.
+  const double tol = kCoplanarTolerance * std::max(P.size, 1e-300);
+  for (int f = 0; f < P.numFaces(); ++f) {
+    for (int i = 0; i < P.numVertices(); ++i) {
+      if (P.planes[f].signedDistance(P.vertices[i]) > tol) {
+        throw InvalidInput(what + ": not convex: vertex " + std::to_string(i) + " lies outside face " +
+                           std::to_string(f));
+      }
+    }
+  }
+  return P;
+}
+
+ConvexPolyhedron makeBox(const Vec3& h, const std::string& what) {
+  if (!h.allFinite() || !(h.minCoeff() > 0)) {
+    throw InvalidInput(what + ": half extents must be positive and finite, got " + fmt(h));
+  }
+  std::vector<Vec3> v;
+  for (int i = 0; i < 8; ++i) {
+    v.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z());
+  }
+  // Faces -x, +x, -y, +y, -z, +z, counter-clockwise from outside.
+  const std::vector<std::vector<int>> faces = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                                               {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
+  return makePolyhedronFromFaces(v, faces, what);
+}
+
+ConvexPolyhedron makeConvexHull(const std::vector<Vec3>& points, const std::string& what) {
+  requireFinite(points, what);
+  if (points.size() < 4) {
+    throw InvalidInput(what + ": a hull needs at least 4 non-coplanar points, got " +
+                       std::to_string(points.size()));
+  }
+  Vec3 lo = points[0], hi = points[0];
+  for (const Vec3& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double extent = (hi - lo).norm();
+  if (!(extent > 0)) throw InvalidInput(what + ": all points coincide");
+  const double tol = kCoplanarTolerance * extent;
+
+  // Hull topology from Bullet's hull computer; coordinates from the input points.
+  btConvexHullComputer hc;
+  hc.compute(points[0].data(), static_cast<int>(sizeof(Vec3)), static_cast<int>(points.size()), 0, 0);
+  if (hc.faces.size() < 4) {
+    throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
+  }
+  auto coord = [&](int hullVertex) { return points[hc.original_vertex_index[hullVertex]]; };
+
+  // Group facets by plane; each group becomes one face.
+  struct Group {
+    Plane3 plane;
+    std::vector<int> verts;  // hull vertex indices
+  };
+  std::vector<Group> groups;
+  for (int f = 0; f < hc.faces.size(); ++f) {
+    std::vector<int> loop;
+    const btConvexHullComputer::Edge* e0 = &hc.edges[hc.faces[f]];
+    const btConvexHullComputer::Edge* e = e0;
+    do {
+      loop.push_back(e->getTargetVertex());
+      e = e->getNextEdgeOfFace();
+    } while (e != e0 && loop.size() <= static_cast<size_t>(hc.vertices.size()));
+    std::vector<Vec3> loopPts;
+    for (int i : loop) loopPts.push_back(coord(i));
+    std::vector<int> seq(loop.size());
+    for (size_t i = 0; i < seq.size(); ++i) seq[i] = static_cast<int>(i);
+    const Plane3 pl = fitPlane(loopPts, seq.data(), static_cast<int>(seq.size()));
+    Group* target = nullptr;
+    for (Group& g : groups) {
+      if (g.plane.n.dot(pl.n) > 1 - 1e-10 && std::abs(g.plane.d - pl.d) <= tol) {
+        target = &g;
+        break;
+      }
+    }
+    if (!target) {
+      groups.push_back({pl, {}});
+      target = &groups.back();
+    }
+    target->verts.insert(target->verts.end(), loop.begin(), loop.end());
+  }
+
+  // Each group's outline: the 2D hull of its vertices in the plane, counter-clockwise
+  // about the outward normal.
+  ConvexPolyhedron P;
+  std::map<int, int> remap;  // hull vertex -> output vertex
+  P.faceStart.push_back(0);
+  for (const Group& g : groups) {
+    const Vec3 n = g.plane.n;
+    const Vec3 u = n.unitOrthogonal();
+    const Vec3 w = n.cross(u);
+    std::vector<std::pair<Vec2, int>> pts;
+    for (int i : g.verts) pts.push_back({Vec2(u.dot(coord(i)), w.dot(coord(i))), i});
+    const std::vector<int> outline = hull2d(pts, tol);
+    if (outline.size() < 3) continue;
+    for (int i : outline) {
+      auto it = remap.find(i);
+      if (it == remap.end()) {
+        it = remap.emplace(i, P.numVertices()).first;
+        P.vertices.push_back(coord(i));
+      }
+      P.faceVertices.push_back(it->second);
+    }
+    P.faceStart.push_back(static_cast<int>(P.faceVertices.size()));
+    P.planes.push_back(fitPlane(P.vertices, P.face(P.numFaces()), static_cast<int>(outline.size())));
+  }
+  if (P.numFaces() < 4) {
+    throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
+  }
+  finish(P, what);
+  return P;
+}
+
+}  // namespace bullet_ext

@@ -1,0 +1,1 @@
+add_executable(contact_probe main.cpp)

@@ -1,0 +1,39 @@
+# GoogleTest suites: one executable per file, each test registered with CTest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Shared helpers for the suites (random shapes and poses, counting allocator).
+add_library(bullet_ext_testing STATIC testing/test_shapes.cpp)
+target_include_directories(bullet_ext_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(bullet_ext_testing PUBLIC bullet_ext::bullet_ext GTest::gtest PRIVATE bullet_ext_warnings)
+
+function(bullet_ext_test name)
+  add_executable(${name} ${name}.cpp ${ARGN})
+  target_link_libraries(${name} PRIVATE bullet_ext_testing GTest::gtest_main bullet_ext_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+bullet_ext_test(test_overlap3d)
+bullet_ext_test(test_overlap2d)
+bullet_ext_test(test_contact)
+bullet_ext_test(test_shapes)
+bullet_ext_test(test_allocation)
+
+# Independent geometry oracle: qhull's halfspace intersection.
+find_package(Qhull REQUIRED)
+bullet_ext_test(test_qhull_oracle)
+target_link_libraries(test_qhull_oracle PRIVATE Qhull::qhull_r)
+
+# Normal continuity against Bullet's box-box and libccd's MPR.
+bullet_ext_test(test_normal_continuity)
+target_link_libraries(test_normal_continuity PRIVATE PkgConfig::CCD)
+
+# The probe tool's command-line contract (runs the built contact_probe).
+if(BULLET_EXT_DEMOS)
+  bullet_ext_test(test_contact_probe)
+  target_compile_definitions(test_contact_probe PRIVATE
+    CONTACT_PROBE_PATH="$<TARGET_FILE:contact_probe>"
+    PROBE_CASES_DIR="${PROJECT_SOURCE_DIR}/demos/cases")
+  target_link_libraries(test_contact_probe PRIVATE nlohmann_json::nlohmann_json)
+  add_dependencies(test_contact_probe contact_probe)
+endif()
