@@ -1,8 +1,6 @@
 // Building and validating convex polyhedra (allocates; runs once per shape).
 #include <bullet_ext/polyhedron.h>
 
-#include <LinearMath/btConvexHullComputer.h>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -12,7 +10,8 @@
 namespace bullet_ext {
 namespace {
 
-constexpr double kCoplanarTolerance = 1e-9;  // relative to the size, for merging and checks
+constexpr double kCoplanarTolerance = 1e-9;  // relative to the size: volume and convexity checks
+constexpr double kMergeTolerance = 1e-10;    // relative to the size: facets on one plane merge
 
 std::string fmt(const Vec3& v) {
   std::ostringstream s;
@@ -211,47 +210,106 @@ ConvexPolyhedron makeConvexHull(const std::vector<Vec3>& points, const std::stri
   }
   const double extent = (hi - lo).norm();
   if (!(extent > 0)) throw InvalidInput(what + ": all points coincide");
-  const double tol = kCoplanarTolerance * extent;
+  const double tol = kMergeTolerance * extent;
 
-  // Hull topology from Bullet's hull computer; coordinates from the input points.
-  btConvexHullComputer hc;
-  hc.compute(points[0].data(), static_cast<int>(sizeof(Vec3)), static_cast<int>(points.size()), 0, 0);
-  if (hc.faces.size() < 4) {
+  // Incremental hull over triangles: start from a tetrahedron of extreme points, then add
+  // each point that lies outside some face by more than the tolerance, replacing the faces it
+  // sees by a fan from the horizon to it.
+  struct Tri {
+    int v[3];
+    Plane3 plane;
+    bool alive;
+  };
+  const int np = static_cast<int>(points.size());
+  auto makeTri = [&](int a, int b, int c) {
+    Tri t{{a, b, c}, {}, true};
+    const Vec3 nn = (points[b] - points[a]).cross(points[c] - points[a]);
+    t.plane.n = nn.normalized();
+    t.plane.d = t.plane.n.dot(points[a]);
+    return t;
+  };
+  int i0 = 0;
+  for (int i = 1; i < np; ++i)
+    if (points[i].x() < points[i0].x()) i0 = i;
+  int i1 = i0;
+  for (int i = 0; i < np; ++i)
+    if ((points[i] - points[i0]).norm() > (points[i1] - points[i0]).norm()) i1 = i;
+  const Vec3 axis = (points[i1] - points[i0]).normalized();
+  auto lineDist = [&](int i) { return (points[i] - points[i0]).cross(axis).norm(); };
+  int i2 = i0;
+  for (int i = 0; i < np; ++i)
+    if (lineDist(i) > lineDist(i2)) i2 = i;
+  const Vec3 normal = (points[i1] - points[i0]).cross(points[i2] - points[i0]).normalized();
+  auto planeDist = [&](int i) { return std::abs(normal.dot(points[i] - points[i0])); };
+  int i3 = i0;
+  for (int i = 0; i < np; ++i)
+    if (planeDist(i) > planeDist(i3)) i3 = i;
+  if (!(lineDist(i2) > kCoplanarTolerance * extent) || !(planeDist(i3) > kCoplanarTolerance * extent)) {
     throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
   }
-  auto coord = [&](int hullVertex) { return points[hc.original_vertex_index[hullVertex]]; };
+  std::vector<Tri> tris;
+  if (normal.dot(points[i3] - points[i0]) < 0) {
+    tris = {makeTri(i0, i1, i2), makeTri(i0, i3, i1), makeTri(i1, i3, i2), makeTri(i2, i3, i0)};
+  } else {
+    tris = {makeTri(i0, i2, i1), makeTri(i0, i1, i3), makeTri(i1, i2, i3), makeTri(i2, i0, i3)};
+  }
+  std::vector<char> visible;
+  for (int p = 0; p < np; ++p) {
+    if (p == i0 || p == i1 || p == i2 || p == i3) continue;
+    visible.assign(tris.size(), 0);
+    bool any = false;
+    for (size_t t = 0; t < tris.size(); ++t) {
+      if (tris[t].alive && tris[t].plane.signedDistance(points[p]) > tol) {
+        visible[t] = 1;
+        any = true;
+      }
+    }
+    if (!any) continue;
+    // Directed edge -> face, for the faces still alive.
+    std::map<std::pair<int, int>, int> owner;
+    for (size_t t = 0; t < tris.size(); ++t) {
+      if (!tris[t].alive) continue;
+      for (int k = 0; k < 3; ++k) owner[{tris[t].v[k], tris[t].v[(k + 1) % 3]}] = static_cast<int>(t);
+    }
+    const size_t before = tris.size();
+    for (size_t t = 0; t < before; ++t) {
+      if (!visible[t]) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int a = tris[t].v[k], b = tris[t].v[(k + 1) % 3];
+        const auto it = owner.find({b, a});
+        if (it != owner.end() && !visible[it->second]) tris.push_back(makeTri(a, b, p));
+      }
+    }
+    for (size_t t = 0; t < before; ++t)
+      if (visible[t]) tris[t].alive = false;
+  }
+  auto coord = [&](int i) { return points[i]; };
 
   // Group facets by plane; each group becomes one face.
   struct Group {
     Plane3 plane;
-    std::vector<int> verts;  // hull vertex indices
+    std::vector<int> verts;  // input point indices
   };
   std::vector<Group> groups;
-  for (int f = 0; f < hc.faces.size(); ++f) {
-    std::vector<int> loop;
-    const btConvexHullComputer::Edge* e0 = &hc.edges[hc.faces[f]];
-    const btConvexHullComputer::Edge* e = e0;
-    do {
-      loop.push_back(e->getTargetVertex());
-      e = e->getNextEdgeOfFace();
-    } while (e != e0 && loop.size() <= static_cast<size_t>(hc.vertices.size()));
-    std::vector<Vec3> loopPts;
-    for (int i : loop) loopPts.push_back(coord(i));
-    std::vector<int> seq(loop.size());
-    for (size_t i = 0; i < seq.size(); ++i) seq[i] = static_cast<int>(i);
-    const Plane3 pl = fitPlane(loopPts, seq.data(), static_cast<int>(seq.size()));
+  for (const Tri& t : tris) {
+    if (!t.alive) continue;
+    // A facet joins a group when its normal agrees and its vertices lie on the group's plane
+    // within the merge tolerance.
     Group* target = nullptr;
     for (Group& g : groups) {
-      if (g.plane.n.dot(pl.n) > 1 - 1e-10 && std::abs(g.plane.d - pl.d) <= tol) {
+      if (g.plane.n.dot(t.plane.n) <= 0.5) continue;
+      bool onPlane = true;
+      for (int k = 0; k < 3; ++k) onPlane = onPlane && std::abs(g.plane.signedDistance(points[t.v[k]])) <= tol;
+      if (onPlane) {
         target = &g;
         break;
       }
     }
     if (!target) {
-      groups.push_back({pl, {}});
+      groups.push_back({t.plane, {}});
       target = &groups.back();
     }
-    target->verts.insert(target->verts.end(), loop.begin(), loop.end());
+    target->verts.insert(target->verts.end(), t.v, t.v + 3);
   }
 
   // Each group's outline: the 2D hull of its vertices in the plane, counter-clockwise
@@ -282,6 +340,14 @@ ConvexPolyhedron makeConvexHull(const std::vector<Vec3>& points, const std::stri
     throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
   }
   finish(P, what);
+  // Every input point lies inside every face (within the check tolerance).
+  for (int f = 0; f < P.numFaces(); ++f) {
+    for (const Vec3& q : points) {
+      if (P.planes[f].signedDistance(q) > kCoplanarTolerance * extent) {
+        throw InvalidInput(what + ": the hull could not be built robustly (numerically degenerate input)");
+      }
+    }
+  }
   return P;
 }
 

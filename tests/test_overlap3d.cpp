@@ -1,0 +1,334 @@
+// The 3D overlap kernel: analytic volumes, gradients of V against the area vectors,
+// closure, swap symmetry, rigid-motion invariance and the numbered edge cases of overlap3d.h.
+#include <bullet_ext/overlap3d.h>
+#include <gtest/gtest.h>
+
+#include "testing/test_shapes.h"
+
+namespace bullet_ext {
+namespace {
+
+using testing::overlappingPose;
+using testing::randomHull;
+using testing::randomPose;
+using testing::rotationAbout;
+using testing::transformed;
+
+// A pose of B in A from two world poses.
+Pose3 rel(const Pose3& X_WA, const Pose3& X_WB) { return relativePose(X_WA, X_WB); }
+
+// Express a vector computed in A's frame in world, for comparisons across frames.
+void expectVecNear(const Vec3& a, const Vec3& b, double tol, const char* what) {
+  EXPECT_LE((a - b).norm(), tol) << what << ": " << a.transpose() << " vs " << b.transpose();
+}
+
+// ---------------------------------------------------------------------------------------
+// Analytic volumes and centroids
+
+// Two axis-aligned boxes overlap in a box: V, centroid and every face's share are known.
+TEST(Overlap3DAnalytic, AxisAlignedBoxes) {
+  const Vec3 hA(1.0 / 3, 0.5, 0.4), hB(0.5, 0.25, 0.3);
+  const ConvexPolyhedron A = makeBox(hA), B = makeBox(hB);
+  const Vec3 p(0.6, -0.2, 0.55);  // B's centre in A
+  const Overlap3 o = computeOverlap3(A, B, Pose3(Mat3::Identity(), p));
+  // Overlap interval per axis: [max(-hA, p-hB), min(hA, p+hB)].
+  const Vec3 lo = (-hA).cwiseMax(p - hB), hi = hA.cwiseMin(p + hB);
+  const Vec3 e = hi - lo;
+  ASSERT_TRUE(o.overlapping);
+  EXPECT_NEAR(o.volume, e.prod(), 1e-15);
+  expectVecNear(o.p_AC_A, 0.5 * (lo + hi), 1e-15, "centroid");
+  // G_A: A's +x face (x = 1/3 lies inside B's x-range) and +z face; G_B: B's -x, +y?, -z faces.
+  // S_A collects A's faces that bound O: +x (area e.y*e.z), +z (area e.x*e.y); the y bounds
+  // of O are B's (-y at p.y-hB.y = -0.45 > -0.5 and +y at 0.05 < 0.5).
+  const Vec3 SA(e.y() * e.z(), 0.0, e.x() * e.y());
+  expectVecNear(o.S_A, SA, 1e-15, "S_A");
+  expectVecNear(o.S_B, -SA, 1e-15, "S_B");
+  EXPECT_FALSE(o.contained);
+}
+
+// A plane cutting the corner of a cube leaves a tetrahedron with legs s: V = s³/6,
+// centroid at the corner minus s/4 along each axis, and G_B the equilateral cut
+// triangle with area vector -(s²/2)(1,1,1).
+TEST(Overlap3DAnalytic, CubeCornerCutByPlane) {
+  const double h = 1.0 / 3, s = 0.21;
+  const ConvexPolyhedron A = makeBox(Vec3::Constant(h));
+  const ConvexPolyhedron B = makeBox(Vec3(5.0, 5.0, 5.0));
+  // B's -z face normal, rotated to (-1,-1,-1)/√3, lies on the plane x+y+z = 3h - s.
+  const Vec3 n = -Vec3::Ones().normalized();
+  const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3(0, 0, -1), n).toRotationMatrix();
+  const Vec3 corner = Vec3::Constant(h);
+  const Vec3 onPlane = corner - Vec3(s, 0, 0);
+  const Pose3 X_AB(R, onPlane - R * Vec3(0, 0, -5.0));
+  for (const Pose3& X_WA : {Pose3(), Pose3(rotationAbout(Vec3(1, 2, -1), 0.7), Vec3(3, -2, 8))}) {
+    const Pose3 X_WB = X_WA * X_AB;
+    const Overlap3 o = computeOverlap3(A, B, rel(X_WA, X_WB));
+    ASSERT_TRUE(o.overlapping);
+    EXPECT_NEAR(o.volume, s * s * s / 6, 1e-14);
+    expectVecNear(o.p_AC_A, corner - Vec3::Constant(s / 4), 1e-13, "centroid");
+    expectVecNear(o.S_B, -0.5 * s * s * Vec3::Ones(), 1e-13, "S_B");
+    expectVecNear(o.S_A, 0.5 * s * s * Vec3::Ones(), 1e-13, "S_A");
+  }
+}
+
+// A regular tetrahedron and its point reflection intersect in the octahedron whose
+// volume is half the tetrahedron's (the stella octangula), centred on the common centre.
+TEST(Overlap3DAnalytic, TwoTetrahedra) {
+  const double a = 1.0 / 3;
+  const std::vector<Vec3> t1 = {a * Vec3(1, 1, 1), a * Vec3(1, -1, -1), a * Vec3(-1, 1, -1),
+                                a * Vec3(-1, -1, 1)};
+  std::vector<Vec3> t2;
+  for (const Vec3& v : t1) t2.push_back(-v);
+  const ConvexPolyhedron A = makeConvexHull(t1), B = makeConvexHull(t2);
+  EXPECT_NEAR(A.volume, 8.0 / 3 * a * a * a, 1e-15);
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Pose3 X_WA = randomPose(rng, 10.0);
+    const Overlap3 o = computeOverlap3(A, B, rel(X_WA, X_WA));
+    EXPECT_NEAR(o.volume, 4.0 / 3 * a * a * a, 1e-14);
+    expectVecNear(o.p_AC_A, Vec3::Zero(), 1e-13, "centroid");
+    // By symmetry each body's four faces contribute area vectors that cancel.
+    expectVecNear(o.S_A, Vec3::Zero(), 1e-13, "S_A");
+    EXPECT_FALSE(o.contained);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Gradients: ∂V/∂x_A = S_A and ∂V/∂θ_A = M_A by central differences.
+
+double volumeAfterMovingA(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                          const Vec3& dx, const Vec3& dtheta) {
+  // Moving A by (dx, dθ) about its origin, in A's current frame: X_A'B = X_A'A X_AB.
+  Mat3 Rd = Mat3::Identity();
+  if (dtheta.norm() > 0) Rd = rotationAbout(dtheta, dtheta.norm());
+  const Pose3 X_AAp(Rd, dx);
+  return computeOverlap3(A, B, X_AAp.inverse() * X_AB).volume;
+}
+
+TEST(Overlap3DGradient, FiniteDifferencesMatchAreaVectorsAndMoments) {
+  std::mt19937 rng(2024);
+  int checked = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 6 + trial % 20, Vec3(1.0, 0.7, 0.45));
+    const ConvexPolyhedron B = (trial % 3 == 0) ? makeBox(Vec3(0.4, 1.0 / 3, 0.6))
+                                                : randomHull(rng, 8 + trial % 13, Vec3(0.6, 0.8, 0.5));
+    const double frac = std::pow(10.0, -3.0 + 2.5 * (trial % 7) / 6.0);
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
+    const Overlap3 o = computeOverlap3(A, B, X_AB);
+    ASSERT_TRUE(o.overlapping) << "trial " << trial;
+    const double h = 1e-6;
+    Vec3 gx, gt;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 e = Vec3::Unit(k) * h;
+      gx[k] = (volumeAfterMovingA(A, B, X_AB, e, Vec3::Zero()) -
+               volumeAfterMovingA(A, B, X_AB, -e, Vec3::Zero())) / (2 * h);
+      gt[k] = (volumeAfterMovingA(A, B, X_AB, Vec3::Zero(), e) -
+               volumeAfterMovingA(A, B, X_AB, Vec3::Zero(), -e)) / (2 * h);
+    }
+    // Central differences: O(h²) truncation plus O(eps V / h) round-off.
+    const double scale = o.S_A.norm() + 1e-3 * o.area_A;
+    EXPECT_LE((gx - o.S_A).norm(), 1e-5 * scale) << "trial " << trial << " gx " << gx.transpose()
+                                                  << " S_A " << o.S_A.transpose();
+    EXPECT_LE((gt - o.M_A).norm(), 1e-5 * (o.M_A.norm() + scale))
+        << "trial " << trial << " gt " << gt.transpose() << " M_A " << o.M_A.transpose();
+    ++checked;
+  }
+  EXPECT_EQ(checked, 60);
+}
+
+// ---------------------------------------------------------------------------------------
+// Closure, swap symmetry, invariance, bounds
+
+// Runs (A,B) and (B,A) over random hull pairs and poses and checks every identity the
+// kernel must satisfy.
+TEST(Overlap3DProperties, ClosureSwapInvarianceAndBounds) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 100; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 5 + trial % 25, Vec3(1.0, 0.8, 0.6));
+    const ConvexPolyhedron B = randomHull(rng, 5 + (trial * 7) % 25, Vec3(0.5, 0.9, 1.0 / 3));
+    const double frac = std::pow(10.0, -4.0 + 4.0 * (trial % 9) / 8.0);
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.5 * frac, 2.0 * frac);
+    const Overlap3 ab = computeOverlap3(A, B, X_AB);
+    const Overlap3 ba = computeOverlap3(B, A, X_AB.inverse());
+    ASSERT_TRUE(ab.overlapping && ba.overlapping) << "trial " << trial;
+    const double V = ab.volume;
+    const double area = ab.area_A + ab.area_B;
+    const double L = std::cbrt(V) + 1e-3;  // characteristic size of O for round-off scales
+
+    // Closure: S_A + S_B = 0, M_A + M_B = 0.
+    EXPECT_LE((ab.S_A + ab.S_B).norm(), 1e-12 * area) << trial;
+    EXPECT_LE((ab.M_A + ab.M_B).norm(), 1e-11 * area) << trial;
+
+    // Bounds: 0 < V ≤ min(V_A, V_B); the centroid lies inside both bodies.
+    EXPECT_GT(V, 0.0);
+    EXPECT_LE(V, std::min(A.volume, B.volume) * (1 + 1e-12));
+    for (const Plane3& pl : A.planes) EXPECT_LE(pl.signedDistance(ab.p_AC_A), 1e-12) << trial;
+    const Vec3 c_B = X_AB.inverse() * ab.p_AC_A;
+    for (const Plane3& pl : B.planes) EXPECT_LE(pl.signedDistance(c_B), 1e-12) << trial;
+
+    // Swap symmetry: the same O seen from B. Area vectors swap sides and rotate into B.
+    EXPECT_NEAR(ba.volume, V, 1e-12 * V) << trial;
+    expectVecNear(X_AB * ba.p_AC_A, ab.p_AC_A, 1e-11 * L, "swapped centroid");
+    expectVecNear(X_AB.R * ba.S_A, ab.S_B, 1e-11 * area, "swapped S");
+    // Moments about B's origin, in B, from moments about A's origin: M_B(o) = M_A(o') + (o' - o) × S.
+    const Vec3 M_Bside_aboutB = X_AB.R.transpose() * (ab.M_B - X_AB.p.cross(ab.S_B));
+    expectVecNear(ba.M_A, M_Bside_aboutB, 1e-10 * area, "swapped moment");
+
+    // Invariance: moving both bodies by one rigid motion (baked into the vertices) changes
+    // nothing but the frame the results are expressed in.
+    const Pose3 Y = randomPose(rng, 50.0);
+    const ConvexPolyhedron A2 = transformed(A, Y), B2 = transformed(B, Y);
+    const Overlap3 moved = computeOverlap3(A2, B2, Y * X_AB * Y.inverse());
+    EXPECT_NEAR(moved.volume, V, 1e-10 * V) << trial;
+    expectVecNear(moved.p_AC_A, Y * ab.p_AC_A, 1e-9 * (L + 50), "moved centroid");
+    expectVecNear(moved.S_B, Y.R * ab.S_B, 1e-10 * area, "moved S_B");
+  }
+}
+
+// Without the volume only G_B is clipped; S_B and M_B are the same numbers.
+TEST(Overlap3DProperties, AreaOnlyQueryGivesTheSameAreaVector) {
+  std::mt19937 rng(99);
+  for (int trial = 0; trial < 30; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 12), B = randomHull(rng, 9);
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.01, 0.2);
+    const Overlap3 full = computeOverlap3(A, B, X_AB);
+    OverlapQuery3 q;
+    q.volume = false;
+    const Overlap3 part = computeOverlap3(A, B, X_AB, q);
+    ASSERT_TRUE(part.overlapping);
+    EXPECT_EQ(part.volume, 0.0);
+    expectVecNear(part.S_B, full.S_B, 1e-13, "S_B");
+    expectVecNear(part.M_B, full.M_B, 1e-12, "M_B");
+    expectVecNear(part.S_A, -full.S_B, 1e-13, "S_A by closure");
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Edge cases (numbered as in overlap3d.h)
+
+// 1. Separated: nothing, and the early-out says so.
+TEST(Overlap3DEdgeCases, SeparatedAndTouchingGiveNothing) {
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.25));
+  const ConvexPolyhedron B = makeBox(Vec3(0.2, 0.3, 0.4));
+  // Face to face, touching exactly, at several offsets, in both orders.
+  for (double dy : {0.0, 0.1, -0.27}) {
+    const Pose3 X(Mat3::Identity(), Vec3(0.5 + 0.2, dy, 0.05));
+    for (const Overlap3& o : {computeOverlap3(A, B, X), computeOverlap3(B, A, X.inverse())}) {
+      EXPECT_FALSE(o.overlapping);
+      EXPECT_EQ(o.volume, 0.0);
+      EXPECT_EQ(o.S_B.norm(), 0.0);
+    }
+  }
+  // Edge on face, and vertex on face: touching, no volume.
+  const Mat3 R45 = rotationAbout(Vec3::UnitY(), M_PI / 4);
+  const Pose3 edge(R45, Vec3(0.0, 0.1, 0.25 + 0.2 * std::sqrt(2.0)));
+  EXPECT_FALSE(computeOverlap3(A, makeBox(Vec3(0.2, 0.3, 0.2)), edge).overlapping);
+  // Separated along an edge-edge axis only: A (turned 45° about x) has its top edge along x,
+  // B (turned 45° about y) its bottom edge along y, 1 % apart along z, and no face plane of
+  // either separates them. The clipping finds nothing.
+  const ConvexPolyhedron C = makeBox(Vec3::Constant(0.5));
+  const Pose3 X_WA(rotationAbout(Vec3::UnitX(), M_PI / 4), Vec3::Zero());
+  const Pose3 X_WB(rotationAbout(Vec3::UnitY(), M_PI / 4), Vec3(0, 0, 1.01 * std::sqrt(2.0)));
+  EXPECT_FALSE(provablySeparated3(C, C, rel(X_WA, X_WB)));
+  EXPECT_FALSE(computeOverlap3(C, C, rel(X_WA, X_WB)).overlapping);
+  EXPECT_FALSE(computeOverlap3(C, C, rel(X_WB, X_WA)).overlapping);
+  // Moved 2 % closer they do overlap, edge across edge.
+  const Pose3 X_WB2(X_WB.R, Vec3(0, 0, 0.99 * std::sqrt(2.0)));
+  EXPECT_TRUE(computeOverlap3(C, C, rel(X_WA, X_WB2)).overlapping);
+  // Far apart: the bounding spheres decide.
+  EXPECT_TRUE(provablySeparated3(A, B, Pose3(Mat3::Identity(), Vec3(5, 0, 0))));
+  EXPECT_FALSE(provablySeparated3(A, B, Pose3(Mat3::Identity(), Vec3(0.6, 0, 0))));
+}
+
+// 2. Regression: equal boxes lined up exactly share their side faces. Counting those faces
+// on both bodies double-counted the boundary (the area vector came out 5/3 too large).
+TEST(Overlap3DEdgeCases, CoplanarFacesCountOnce) {
+  const Vec3 h(0.2, 0.3, 1.0 / 3);
+  const ConvexPolyhedron A = makeBox(h), B = makeBox(h);
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Pose3 X_WA = randomPose(rng, 100.0);
+    const double d = 0.05;  // overlap depth along z, side faces exactly coplanar
+    const Pose3 X_WB = X_WA * Pose3(Mat3::Identity(), Vec3(0, 0, 2 * h.z() - d));
+    const Overlap3 ab = computeOverlap3(A, B, rel(X_WA, X_WB));
+    const Overlap3 ba = computeOverlap3(B, A, rel(X_WB, X_WA));
+    for (const Overlap3* o : {&ab, &ba}) {
+      EXPECT_NEAR(o->volume, 4 * h.x() * h.y() * d, 1e-12);
+      // S_B is exactly the bottom face of B (area 4 hx hy); the shared side faces close O
+      // on A's side with zero net area vector.
+      EXPECT_NEAR(o->S_B.norm(), 4 * h.x() * h.y(), 1e-11);
+      EXPECT_NEAR(o->area_A + o->area_B, 2 * 4 * h.x() * h.y() + 2 * (2 * h.x() + 2 * h.y()) * d, 1e-11);
+    }
+  }
+}
+
+// 3. One body wholly inside the other, and identical bodies at identical poses.
+TEST(Overlap3DEdgeCases, ContainedGivesNoAreaVector) {
+  const ConvexPolyhedron big = makeBox(Vec3(1.0, 0.8, 0.7));
+  const ConvexPolyhedron small = makeBox(Vec3(0.1, 0.2, 1.0 / 7));
+  const Pose3 X(rotationAbout(Vec3(1, 1, 0), 0.4), Vec3(0.3, -0.2, 0.1));
+  for (const Overlap3& o : {computeOverlap3(big, small, X), computeOverlap3(small, big, X.inverse())}) {
+    EXPECT_TRUE(o.overlapping);
+    EXPECT_TRUE(o.contained);
+    EXPECT_NEAR(o.volume, small.volume, 1e-14);
+    EXPECT_LE(o.S_A.norm(), 1e-14);
+    EXPECT_LE(o.S_B.norm(), 1e-14);
+  }
+  std::mt19937 rng(3);
+  const ConvexPolyhedron H = randomHull(rng, 17);
+  const Pose3 X_W = randomPose(rng, 1e4);
+  const Overlap3 same = computeOverlap3(H, H, rel(X_W, X_W));
+  EXPECT_TRUE(same.contained);
+  EXPECT_NEAR(same.volume, H.volume, 1e-12 * H.volume);
+  EXPECT_LE(same.S_A.norm(), 1e-12);
+}
+
+// Near-parallel faces (1e-9 rad) and slivers: V is the wedge's analytic volume.
+TEST(Overlap3DEdgeCases, NearParallelFacesAndSlivers) {
+  const Vec3 h(0.5, 0.4, 0.3);
+  const ConvexPolyhedron A = makeBox(h), B = makeBox(Vec3(0.6, 0.6, 0.2));
+  for (double tilt : {1e-9, 1e-7, 1e-5}) {
+    // B's bottom face tilted by `tilt` about y, touching A's top face along the line x = 0.5 (A's
+    // +x edge), with depth growing towards -x: a wedge of length 1 (A's x extent) and width 0.8.
+    const Mat3 R = rotationAbout(Vec3::UnitY(), -tilt);
+    const Vec3 bottomEdge(0.5, 0.0, 0.3);  // where B's bottom face meets A's top face
+    const Vec3 p = bottomEdge - R * Vec3(0.6 - 0.1, 0.0, -0.2);  // B's point (0.5,0,-0.2) there
+    const Pose3 X(R, p);
+    const Overlap3 o = computeOverlap3(A, B, X);
+    // Depth at x: (0.5 - x) tan(tilt), over x in [-0.5, 0.5]: V = 0.8 * tan(tilt) * 1²/2.
+    const double V = 0.8 * std::tan(tilt) * 0.5;
+    ASSERT_TRUE(o.overlapping) << tilt;
+    EXPECT_NEAR(o.volume, V, 1e-6 * V) << tilt;
+    // The force direction is B's face normal: the area vector is almost exactly -z * area.
+    EXPECT_NEAR(o.S_B.z(), -0.8, 1e-6);
+    const Overlap3 ba = computeOverlap3(B, A, X.inverse());
+    EXPECT_NEAR(ba.volume, V, 1e-6 * V);
+  }
+}
+
+// Sizes from 1e-3 to 1e3 and positions far from the origin: the relative answer holds.
+TEST(Overlap3DEdgeCases, ScaleAndFarFromOrigin) {
+  std::mt19937 rng(17);
+  const auto ptsA = testing::randomHullPoints(rng, 14, Vec3(1.0, 0.7, 0.5));
+  const auto ptsB = testing::randomHullPoints(rng, 10, Vec3(0.6, 0.6, 0.9));
+  const ConvexPolyhedron A1 = makeConvexHull(ptsA), B1 = makeConvexHull(ptsB);
+  const Pose3 X_AB = overlappingPose(rng, A1, B1, 0.02, 0.05);
+  const Overlap3 ref = computeOverlap3(A1, B1, X_AB);
+  for (double s : {1e-3, 1.0 / 3, 1e3}) {
+    std::vector<Vec3> a, b;
+    for (const Vec3& v : ptsA) a.push_back(s * v);
+    for (const Vec3& v : ptsB) b.push_back(s * v);
+    const ConvexPolyhedron A = makeConvexHull(a), B = makeConvexHull(b);
+    for (double far : {0.0, 1e4}) {
+      const Pose3 X_WA(rotationAbout(Vec3(2, -1, 3), 1.1), Vec3(far, -far, 0.5 * far));
+      const Pose3 X_WB = X_WA * Pose3(X_AB.R, s * X_AB.p);
+      const Overlap3 o = computeOverlap3(A, B, rel(X_WA, X_WB));
+      // Round-off in X_AB at |p| = 1e4 is ~1e-12 absolute, ~1e-9 of the smallest size.
+      const double tol = (far > 0 ? 1e-12 * far / s : 0.0) + 1e-12;
+      EXPECT_NEAR(o.volume / (s * s * s), ref.volume, 50 * tol * ref.volume) << s << " " << far;
+      EXPECT_LE((o.S_B / (s * s) - ref.S_B).norm(), 50 * tol * ref.S_B.norm()) << s << " " << far;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace bullet_ext
