@@ -32,6 +32,11 @@ Contact3 contactFromOverlap(const Overlap3& o, const Pose3& X_WA, const Vec3& p_
   c.contained = o.contained;
   c.volume = o.volume;
   if (def.computeEnergy) c.energy = def.potential.value(o.volume);
+  // Contained: S_A = S_B = 0 exactly; what the sums hold is round-off, not a direction.
+  if (o.contained) {
+    if (haveVolume) c.centroid = X_WA * o.p_AC_A;
+    return c;
+  }
   const double dphi = def.potential.derivative(o.volume);
   c.force_on_A = X_WA.R * (dphi * o.S_B);
   c.torque_on_A = X_WA.R * (dphi * o.M_B);
@@ -62,6 +67,10 @@ Contact2 contactFromOverlap(const Overlap2& o, const Pose2& X_WA, const Vec2& p_
   c.contained = o.contained;
   c.area = o.area;
   if (def.computeEnergy) c.energy = def.potential.value(o.area);
+  if (o.contained) {
+    if (haveArea) c.centroid = X_WA * o.p_AC_A;
+    return c;
+  }
   const double dphi = def.potential.derivative(o.area);
   c.force_on_A = X_WA.R * (dphi * o.S_B);
   c.torque_on_A = dphi * o.M_B;  // rotations leave 2D moments unchanged
