@@ -224,8 +224,8 @@ TEST(Contact2D, ThroughPenetrationPoint) {
 TEST(ClosedPathWork, Paper42ThreeForceLaws) {
   const ConvexPolygon A = makeRectangle(Vec2(1.0 / 3, 1.0 / 3));
   const ConvexPolygon B = makeRectangle(Vec2(0.5, 0.25));
-  const Pose2 X_WB(-0.5, Vec2(0.0, 0.0));
-  const double y = 0.62;  // A's lowest corner dips into B's upper corner region
+  const Pose2 X_WB(0.4, Vec2(0.0, 0.0));
+  const double y = 0.55;  // A's lowest corner passes through B's upper corner
   const int N = 20000;
   const double x0 = -1.6, x1 = 1.6, dx = (x1 - x0) / N;
   double W[3] = {0, 0, 0}, Wpos[3] = {0, 0, 0};
@@ -251,7 +251,7 @@ TEST(ClosedPathWork, Paper42ThreeForceLaws) {
   for (int k = 0; k < 3; ++k) ASSERT_GT(Wpos[k], 0.0);
   EXPECT_LE(std::abs(W[0]), 1e-6 * Wpos[0]) << W[0] << " of " << Wpos[0];
   EXPECT_LE(std::abs(W[1]), 1e-6 * Wpos[1]) << W[1] << " of " << Wpos[1];
-  EXPECT_GE(std::abs(W[2]), 0.02 * Wpos[2]) << W[2] << " of " << Wpos[2];
+  EXPECT_GE(std::abs(W[2]), 0.1 * Wpos[2]) << W[2] << " of " << Wpos[2];
   RecordProperty("unbalanced_fraction_F_eq_A", std::to_string(std::abs(W[2]) / Wpos[2]));
 }
 

@@ -18,16 +18,13 @@ ConvexPolyhedron makePolyhedron(const btConvexHullShape& hull) {
   return makeConvexHull(points, "btConvexHullShape");
 }
 
+// Bullet merges a polyhedron's facets with an angular tolerance, so its faces are not exactly
+// planar (the volume from its faces differed by 3e-4 relative in a test). The hull of its
+// vertices is exact, and its faces are merged by bullet_ext's own rule.
 ConvexPolyhedron makePolyhedron(const btConvexPolyhedron& poly) {
   std::vector<Vec3> vertices;
   for (int i = 0; i < poly.m_vertices.size(); ++i) vertices.push_back(toEigen(poly.m_vertices[i]));
-  std::vector<std::vector<int>> faces;
-  for (int f = 0; f < poly.m_faces.size(); ++f) {
-    std::vector<int> loop;
-    for (int i = 0; i < poly.m_faces[f].m_indices.size(); ++i) loop.push_back(poly.m_faces[f].m_indices[i]);
-    faces.push_back(loop);
-  }
-  return makePolyhedronFromFaces(vertices, faces, "btConvexPolyhedron");
+  return makeConvexHull(vertices, "btConvexPolyhedron");
 }
 
 Pose3 toPose(const btTransform& X) {

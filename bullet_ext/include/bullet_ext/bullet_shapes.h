@@ -6,7 +6,8 @@
 //     asked for).
 //   - btConvexHullShape: the hull of its (scaled) points; the margin, which Bullet keeps
 //     outside the points, does not count.
-//   - btConvexPolyhedron: its vertices and faces as they are.
+//   - btConvexPolyhedron: the hull of its vertices (Bullet's own faces are merged with an
+//     angular tolerance and are not exactly planar).
 #pragma once
 
 #include <bullet_ext/polyhedron.h>

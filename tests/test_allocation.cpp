@@ -1,0 +1,64 @@
+// The kernels make no heap allocation per call: a counting global operator new proves it.
+#include <bullet_ext/contact.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "testing/test_shapes.h"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace bullet_ext {
+namespace {
+
+TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
+  std::mt19937 rng(9);
+  // Shapes at the capacity limits stress the fixed scratch too.
+  const ConvexPolyhedron A = testing::randomHull(rng, 60), B = makeBox(Vec3(0.3, 0.4, 1.0 / 3));
+  const ConvexPolyhedron C = testing::randomHull(rng, 12);
+  const ConvexPolygon P = testing::randomPolygon(rng, 40), Q = makeRectangle(Vec2(0.3, 0.2));
+  std::vector<Pose3> poses3;
+  std::vector<Pose2> poses2;
+  for (int i = 0; i < 50; ++i) {
+    poses3.push_back(testing::overlappingPose(rng, A, i % 2 ? B : C, 1e-3, 0.3));
+    poses2.push_back(testing::overlappingPose2(rng, P, Q, 1e-3, 0.3));
+  }
+  const ContactDef defs[2] = {defaultContactDef(), [] {
+                                ContactDef d;
+                                d.potential = linearPotential(1.0);
+                                d.computeEnergy = d.computeContactPoint = false;
+                                return d;
+                              }()};
+  double sink = 0;
+  const long before = g_allocations.load();
+  for (const ContactDef& def : defs) {
+    for (int i = 0; i < 50; ++i) {
+      const Contact3 c = computeContact3(A, Pose3(), i % 2 ? B : C, poses3[i], def);
+      const Contact2 d = computeContact2(P, Pose2(), Q, poses2[i], def);
+      sink += c.force_on_A.norm() + d.force_on_A.norm();
+      sink += provablySeparated3(A, B, poses3[i]) ? 1 : 0;
+    }
+  }
+  const long after = g_allocations.load();
+  EXPECT_GT(sink, 0.0);
+  EXPECT_EQ(after - before, 0) << "heap allocations in the kernels";
+  // The counter works: building a shape does allocate.
+  const long b2 = g_allocations.load();
+  (void)makeBox(Vec3(1, 1, 1));
+  EXPECT_GT(g_allocations.load(), b2);
+}
+
+}  // namespace
+}  // namespace bullet_ext
