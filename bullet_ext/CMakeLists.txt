@@ -7,6 +7,10 @@ add_library(bullet_ext
   src/potential.cpp
   src/contact.cpp
   src/bullet_shapes.cpp
+  src/restitution.cpp
+  src/contact_dynamics.cpp
+  src/volume_algorithm.cpp
+  src/world.cpp
 )
 add_library(bullet_ext::bullet_ext ALIAS bullet_ext)
 target_include_directories(bullet_ext PUBLIC

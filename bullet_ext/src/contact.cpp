@@ -38,6 +38,7 @@ Contact3 contactFromOverlap(const Overlap3& o, const Pose3& X_WA, const Vec3& p_
     return c;
   }
   const double dphi = def.potential.derivative(o.volume);
+  c.areaVector = o.S_B.norm();
   c.force_on_A = X_WA.R * (dphi * o.S_B);
   c.torque_on_A = X_WA.R * (dphi * o.M_B);
   c.force_on_B = -c.force_on_A;
@@ -72,6 +73,7 @@ Contact2 contactFromOverlap(const Overlap2& o, const Pose2& X_WA, const Vec2& p_
     return c;
   }
   const double dphi = def.potential.derivative(o.area);
+  c.areaVector = o.S_B.norm();
   c.force_on_A = X_WA.R * (dphi * o.S_B);
   c.torque_on_A = dphi * o.M_B;  // rotations leave 2D moments unchanged
   c.force_on_B = -c.force_on_A;

@@ -207,6 +207,49 @@ bool separatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const
 
 }  // namespace
 
+Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane,
+                                  const OverlapQuery3& query) {
+  Overlap3 out;
+  const double tol = kPlaneTolerance * A.size;
+  // Cheap reject: the bounding sphere lies outside the half-space.
+  if (plane.signedDistance(A.boundingCenter) >= A.boundingRadius) return out;
+  // Vertices outside (rule A); none inside means no overlap, none outside means contained.
+  PlaneMask outside[kMaxPolyhedronVertices];
+  bool anyInside = false, anyOutside = false;
+  for (int i = 0; i < A.numVertices(); ++i) {
+    const double d = plane.signedDistance(A.vertices[i]);
+    outside[i].clear();
+    if (d > tol) {
+      outside[i].set(0);
+      anyOutside = true;
+    }
+    if (d < -tol) anyInside = true;
+  }
+  if (!anyInside) return out;
+  const RawPlane clip[1] = {{plane.n, plane.d}};
+  Integrator integ;
+  integ.haveRef = true;
+  integ.ref = A.centroid - plane.n * plane.signedDistance(A.centroid);  // on the plane
+  SideSums sideA;
+  clipFaces(A.vertices.data(), A, A.planes.data(), outside, clip, InsideA{tol}, integ, sideA,
+            query.volume);
+  if (query.volume) {
+    if (!(integ.V > kTouchingVolume * A.volume)) return out;
+    out.volume = integ.V;
+    out.p_AC_A = integ.ref + integ.firstMoment / integ.V;
+  }
+  out.overlapping = true;
+  out.contained = !anyOutside;
+  out.S_A = sideA.S;
+  out.M_A = integ.ref.cross(sideA.S) + sideA.M;
+  out.S_B = -out.S_A;
+  out.M_B = -out.M_A;
+  out.area_A = sideA.area;
+  out.area_B = out.S_B.norm();  // the section is planar: its area is |S_B|
+  if (out.contained) out.S_A = out.S_B = out.M_A = out.M_B = Vec3::Zero();
+  return out;
+}
+
 bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
   Frames fr;
   return separatedOrFill(A, B, X_AB, kPlaneTolerance * std::max(A.size, B.size), fr);

@@ -34,6 +34,22 @@ double Potential::derivative(double V) const {
   return 0.0;
 }
 
+double Potential::secondDerivative(double V) const {
+  switch (model) {
+    case PotentialModel::Linear:
+      return 0.0;
+    case PotentialModel::Hertz:
+      return V > 0 ? 0.5 * kn / std::sqrt(V) : 0.0;
+    case PotentialModel::Power:
+      return m == 2.0 ? kn : (V > 0 ? kn * (m - 1.0) * std::pow(V, m - 2.0) : 0.0);
+    case PotentialModel::Custom: {
+      const double h = 1e-6 * V;
+      return V > 0 ? (dphi(V + h) - dphi(V - h)) / (2 * h) : 0.0;
+    }
+  }
+  return 0.0;
+}
+
 Potential defaultPotential() { return Potential{}; }
 
 Potential linearPotential(double kn) {

@@ -36,6 +36,7 @@ struct Contact3 {
   bool hasPoint = false;        // contact point and normal are meaningful
   double volume = 0.0;          // computed when the potential, energy or point needs it
   double energy = 0.0;          // φ(V) when computeEnergy
+  double areaVector = 0.0;      // |S_B|: the projected area of the contact patch
   Vec3 force_on_A = Vec3::Zero();
   Vec3 torque_on_A = Vec3::Zero();  // about A's origin
   Vec3 force_on_B = Vec3::Zero();
@@ -51,6 +52,7 @@ struct Contact2 {
   bool hasPoint = false;
   double area = 0.0;
   double energy = 0.0;
+  double areaVector = 0.0;      // |S_B|: the contact width b_w for one chain
   Vec2 force_on_A = Vec2::Zero();
   double torque_on_A = 0.0;
   Vec2 force_on_B = Vec2::Zero();

@@ -60,6 +60,14 @@ struct Overlap3 {
 Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                          const OverlapQuery3& query = {});
 
+// The overlap of A with the half-space n·x ≤ d (the solid side of a plane, given in A's
+// frame). G_B is A's section by the plane: its area vector and moment follow from closure,
+// S_B = -S_A and M_B = -M_A, and with the reference point on the plane its cone has no
+// volume, so only A's faces are clipped (one plane each). Edge cases as above; A wholly
+// inside the half-space is contained.
+Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane_A,
+                                  const OverlapQuery3& query = {});
+
 // The early-out alone: true when a cheap test proves A and B do not overlap (bounding
 // spheres, then every face plane of both bodies as a separating axis). False means
 // "maybe overlapping".

@@ -30,6 +30,9 @@ struct Potential {
 
   double value(double V) const;       // φ(V), V ≥ 0
   double derivative(double V) const;  // φ'(V), V ≥ 0
+  // φ''(V), V > 0: the stiffness of the contact along its normal is about φ''(V) |S|².
+  // Custom potentials get it by central differences of φ'.
+  double secondDerivative(double V) const;
   // φ' depends on V: the kernel must compute the volume to get the force.
   bool needsVolume() const { return model != PotentialModel::Linear; }
 };

@@ -1,0 +1,148 @@
+// Volume contact inside a btDiscreteDynamicsWorld: one call installs it.
+//
+//   bullet_ext::WorldContactDef def = bullet_ext::defaultWorldContactDef();
+//   def.potential = bullet_ext::powerPotential(6e8, 2.0);
+//   auto contact = bullet_ext::install(world, def);   // throws InvalidInput on a bad def
+//   world.stepSimulation(dt, ...);                     // as before
+//   bullet_ext::EnergyLedger e = contact->ledger();
+//
+// What install does:
+//   1. registers the volume contact algorithm with the world's collision dispatcher for
+//      every ordered pair of the shapes it handles (box, convex hull, convex point cloud,
+//      static plane against each; 2D convex and 2D box shapes for the planar model);
+//      pairs the selection rejects keep the configuration's default algorithm;
+//   2. wraps the world's constraint solver in the force stage, the one place that writes
+//      penalty forces into bodies: it computes every recorded pair's contact at this step's
+//      positions, applies the forces in prepareSolve (so they enter this step's velocity
+//      update, symplectic Euler) and restores the bodies' force accumulators in allSolved
+//      (so nothing accumulates over substeps);
+//   3. drops the algorithms of existing broadphase pairs so they are recreated.
+// Destroying the returned handle uninstalls: default algorithms and the original solver
+// come back. The handle must not outlive the world.
+//
+// Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
+// the hull of its scaled points, its margin does not count. A shape's polyhedron is built
+// on first use and rebuilt when its local scaling changes.
+#pragma once
+
+#include <bullet_ext/contact.h>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+class btDiscreteDynamicsWorld;
+class btCollisionObject;
+
+namespace bullet_ext {
+
+enum class ContactMethod {
+  Volume,       // the overlap-volume model
+  Penetration,  // penalty on penetration depth: F = kn d^β at Bullet's contact points
+};
+
+enum class PairSelection {
+  All,      // every pair of handled shapes
+  Flagged,  // pairs where both bodies were flagged with setVolumeContact(body, true)
+  Filter,   // pairs the filter accepts
+};
+
+// Per-body material; a negative value means "use the def's".
+struct Material {
+  double friction = -1.0;
+  double restitution = -1.0;
+};
+
+// The rule that combines two materials: friction sqrt(μ_A μ_B), restitution min(e_A, e_B).
+Material combineMaterials(const Material& a, const Material& b);
+
+struct WorldContactDef {
+  ContactMethod method = ContactMethod::Volume;
+  Potential potential = powerPotential(1e9, 2.0);
+
+  // Normal damping as a coefficient of restitution in [0, 1] (1: elastic). The dashpot
+  // coefficient is c = 2 ζ sqrt(k m_eff), with ζ chosen so that a linear contact whose force
+  // is clamped at zero (never attractive) rebounds with exactly this restitution.
+  double restitution = 1.0;
+
+  // Coulomb friction with a Cundall-Strack tangential spring of stiffness
+  // tangentialStiffnessRatio times the normal stiffness, capped at μ |F_n|.
+  double friction = 0.0;
+  double tangentialStiffnessRatio = 2.0 / 7.0;
+
+  // Damping and friction over the contact patch rather than at one point: a rolling
+  // dashpot c S/12 and a twisting spring-dashpot (k_t, c_t) S/6 capped at μ |F_n| r,
+  // r = (2/3) sqrt(S/π), with S the patch's projected area |S_B| (contact-model.md §7).
+  bool patchDamping = true;
+
+  // Penetration method: F = penetrationKn d^penetrationExponent per contact point.
+  double penetrationKn = 1e7;
+  double penetrationExponent = 1.0;
+
+  // Energy ledger (kinetic, gravitational, contact, dissipated) each step.
+  bool computeEnergy = true;
+
+  PairSelection selection = PairSelection::All;
+  std::function<bool(const btCollisionObject*, const btCollisionObject*)> filter;
+
+  // The runner's warning threshold: dt above this fraction of the critical step warns.
+  double safeTimeStepFraction = 0.3;
+};
+WorldContactDef defaultWorldContactDef();
+
+// Throws InvalidInput naming the field.
+void validateWorldContactDef(const WorldContactDef& def);
+
+// The state of energy at the start of the last step (positions and velocities of that step).
+struct EnergyLedger {
+  double kinetic = 0.0;
+  double potentialGravity = 0.0;   // -Σ m g·x
+  double potentialContact = 0.0;   // Σ φ(V) + tangential springs
+  double dissipated = 0.0;         // by damping and friction, accumulated since install
+  double dissipatedDamping = 0.0;
+  double dissipatedFriction = 0.0;
+  double total() const { return kinetic + potentialGravity + potentialContact + dissipated; }
+  int contacts = 0;                // active pairs
+  double maxOverlapRatio = 0.0;    // largest V / min(V_A, V_B)
+  double maxStiffnessPerMass = 0.0;  // largest k_eff / m_eff seen this step
+  double criticalTimeStep = 0.0;     // 2 / sqrt(maxStiffnessPerMass); 0 when no contact
+  int containedPairs = 0;          // one body wholly inside another: no restoring force
+  long step = 0;                   // steps (substeps) taken since install
+};
+
+// One active contact of the last step, for inspection.
+struct ContactReport {
+  const btCollisionObject* bodyA = nullptr;
+  const btCollisionObject* bodyB = nullptr;
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::Zero();      // pushes A out of B
+  Vec3 force_on_A = Vec3::Zero();  // total: model, damping and friction
+  double volume = 0.0;
+  bool contained = false;
+};
+
+class ContactWorld {
+ public:
+  virtual ~ContactWorld() = default;
+  virtual EnergyLedger ledger() const = 0;
+  virtual const std::vector<ContactReport>& contacts() const = 0;
+  virtual const WorldContactDef& def() const = 0;
+  // Per-body settings (validated; throw InvalidInput).
+  virtual void setMaterial(const btCollisionObject* body, const Material& material) = 0;
+  virtual void setVolumeContact(const btCollisionObject* body, bool enabled) = 0;
+  // Persistent state per pair, in bytes (the algorithm object plus its pair state).
+  virtual size_t pairStateBytes() const = 0;
+  // Problems met during steps (a shape that could not be built, a body wholly inside
+  // another): each distinct message once. Steps never throw.
+  virtual std::vector<std::string> warnings() const = 0;
+};
+
+std::unique_ptr<ContactWorld> install(btDiscreteDynamicsWorld& world, const WorldContactDef& def);
+
+// The damping ratio ζ whose clamped linear contact rebounds with restitution e.
+double dampingRatioForRestitution(double e);
+// The restitution of a clamped linear spring-dashpot with damping ratio ζ (the inverse).
+double restitutionForDampingRatio(double zeta);
+
+}  // namespace bullet_ext

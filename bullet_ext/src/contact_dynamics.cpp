@@ -1,0 +1,104 @@
+#include "contact_dynamics.h"
+
+#include <cmath>
+
+namespace bullet_ext {
+
+double effectiveStiffness(const Potential& potential, double V, double S) {
+  if (!(V > 0) || !(S > 0)) return 0.0;
+  const double k = potential.secondDerivative(V) * S * S;
+  if (k > 0) return k;
+  return potential.derivative(V) * S * S / (2 * V);
+}
+
+PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, const BodyMotion& B,
+                             const DissipationParams& p, PairState& s) {
+  PairWrench out;
+  out.force_on_A = c.force_on_A;
+  out.torque_on_A = c.torque_on_A;
+  if (!c.hasPoint) return out;
+  const Vec3& n = c.normal;
+  const Vec3& x = c.point;
+  const double invMassSum = A.invMass + B.invMass;
+  const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
+  const double S = c.areaVector;
+
+  // Relative motion of A against B at the contact point.
+  const Vec3 vRel = (A.v + A.w.cross(x - A.origin)) - (B.v + B.w.cross(x - B.origin));
+  const Vec3 wRel = A.w - B.w;
+  const double vn = n.dot(vRel);
+  const Vec3 vt = vRel - vn * n;
+  const double wn = n.dot(wRel);
+  const Vec3 wt = wRel - wn * n;
+
+  // Normal dashpot, clamped so that the normal force never pulls.
+  const double Fn = c.force_on_A.dot(n);
+  const double cn = 2.0 * p.zeta * std::sqrt(k * mEff);
+  const double Fd = std::max(-cn * vn, -Fn);
+  const double FN = Fn + Fd;
+  Vec3 F = Fd * n;  // added at the contact point
+  Vec3 T = Vec3::Zero();
+  double powerDamping = Fd * vn;
+
+  // Rolling dashpot over the patch.
+  if (p.patch && cn > 0) {
+    const Vec3 Tr = -cn * (S / 12.0) * wt;
+    T += Tr;
+    powerDamping += Tr.dot(wt);
+  }
+
+  // Friction: tangential and twisting Cundall-Strack springs.
+  double powerFriction = 0.0;
+  double springEnergy = 0.0;
+  if (p.friction > 0 && k > 0) {
+    const double kt = p.tangentialStiffnessRatio * k;
+    const double ct = 2.0 * p.zeta * std::sqrt(kt * mEff);
+    const double cap = p.friction * FN;
+    // Turn the spring onto this step's contact plane, keeping its length.
+    const double len = s.spring.norm();
+    Vec3 xi = s.spring - n * n.dot(s.spring);
+    const double lenNow = xi.norm();
+    xi = lenNow > 0 ? Vec3(xi * (len / lenNow)) : Vec3::Zero();
+    xi += vt * p.dt;
+    Vec3 Ft = -kt * xi - ct * vt;
+    const double ftn = Ft.norm();
+    if (ftn > cap) {
+      Ft *= cap / ftn;
+      xi = -Ft / kt;
+    }
+    s.spring = xi;
+    F += Ft;
+    powerFriction += Ft.dot(vt);
+    springEnergy += 0.5 * kt * xi.squaredNorm();
+    if (p.patch && S > 0) {
+      const double ktw = kt * S / 6.0, ctw = ct * S / 6.0;
+      const double capTw = cap * (2.0 / 3.0) * std::sqrt(S / M_PI);
+      double psi = s.twist + wn * p.dt;
+      double Ttw = -ktw * psi - ctw * wn;
+      if (std::abs(Ttw) > capTw) {
+        Ttw = std::copysign(capTw, Ttw);
+        psi = -Ttw / ktw;
+      }
+      s.twist = psi;
+      T += Ttw * n;
+      powerFriction += Ttw * wn;
+      springEnergy += 0.5 * ktw * psi * psi;
+    }
+  } else {
+    s.spring.setZero();
+    s.twist = 0.0;
+  }
+
+  // Wrench on A about its origin; the energy taken is minus the power, less what the springs
+  // stored.
+  out.force_on_A += F;
+  out.torque_on_A += (x - A.origin).cross(F) + T;
+  out.dissipatedDamping = -powerDamping * p.dt;
+  out.dissipatedFriction = -powerFriction * p.dt - (springEnergy - s.springEnergy);
+  out.springEnergy = springEnergy;
+  s.springEnergy = springEnergy;
+  s.touching = true;
+  return out;
+}
+
+}  // namespace bullet_ext

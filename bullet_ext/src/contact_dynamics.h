@@ -1,0 +1,60 @@
+// Damping and friction on top of the conservative contact force (internal; Eigen only).
+//
+// For one pair at one step, given the model's contact (force, torque, point, normal, patch
+// area S = |S_B|), the bodies' motion and the pair's persistent state:
+//   normal dashpot   F_d = -c v_n n at the contact point, c = 2 ζ sqrt(k m_eff), clamped so
+//                    that F_n + F_d ≥ 0 (never attractive);
+//   rolling dashpot  T_r = -c (S/12) ω_t            (patch: uniform dashpots over a square);
+//   friction         Cundall-Strack: the spring ξ lives on the contact plane, is turned with
+//                    it, grows by v_t dt, F_t = -k_t ξ - c_t v_t, capped at μ F_N (the spring
+//                    is then reset to hold the cap);
+//   twisting         the same with an angle ψ, k_tw = k_t S/6, c_tw = c_t S/6, capped at
+//                    μ F_N r, r = (2/3) sqrt(S/π).
+// Equal and opposite wrenches go to the two bodies (about a common point), so momentum is
+// conserved. The energy these forces take out of the motion this step is reported, split
+// into damping and friction, with the change of the springs' stored energy accounted.
+#pragma once
+
+#include <bullet_ext/contact.h>
+
+namespace bullet_ext {
+
+struct PairState {
+  Vec3 spring = Vec3::Zero();  // tangential spring displacement, world, on the contact plane
+  double twist = 0.0;          // twisting spring angle
+  double springEnergy = 0.0;   // stored in both springs at the end of the last step
+  bool touching = false;
+};
+
+struct BodyMotion {
+  Vec3 origin = Vec3::Zero();  // reference point (centre of mass), world
+  Vec3 v = Vec3::Zero();
+  Vec3 w = Vec3::Zero();
+  double invMass = 0.0;
+};
+
+struct DissipationParams {
+  double zeta = 0.0;      // normal damping ratio
+  double friction = 0.0;  // μ
+  double tangentialStiffnessRatio = 2.0 / 7.0;
+  bool patch = true;
+  double dt = 0.0;
+};
+
+struct PairWrench {
+  Vec3 force_on_A = Vec3::Zero();
+  Vec3 torque_on_A = Vec3::Zero();  // about A's origin
+  double dissipatedDamping = 0.0;   // energy taken this step
+  double dissipatedFriction = 0.0;
+  double springEnergy = 0.0;        // stored at the end of this step
+};
+
+// The effective normal stiffness dF/dd of a contact: φ''(V) S² for potentials whose φ''
+// is positive; for the linear potential, whose face contact has none, the geometric part
+// φ'(V) S²/(2V) (exact for an edge-on wedge).
+double effectiveStiffness(const Potential& potential, double volume, double areaVector);
+
+PairWrench dissipativeWrench(const Contact3& contact, double stiffness, const BodyMotion& A,
+                             const BodyMotion& B, const DissipationParams& params, PairState& state);
+
+}  // namespace bullet_ext

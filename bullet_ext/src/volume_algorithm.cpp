@@ -1,0 +1,108 @@
+#include "volume_algorithm.h"
+
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionShapes/btCollisionShape.h>
+
+namespace bullet_ext {
+
+VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                                               const btCollisionObjectWrapper* body0Wrap,
+                                               const btCollisionObjectWrapper* body1Wrap,
+                                               ContactWorldImpl* world, bool swapped)
+    : btActivatingCollisionAlgorithm(ci, body0Wrap, body1Wrap),
+      m_world(world),
+      m_slot(world->newSlot()),
+      m_swapped(swapped) {
+  if (world->def().method == ContactMethod::Penetration) {
+    // Bullet's own algorithm for the pair, writing into the slot's private manifold.
+    const btCollisionObjectWrapper* a = swapped ? body1Wrap : body0Wrap;
+    const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
+    m_slot->manifold = btPersistentManifold(a->getCollisionObject(), b->getCollisionObject(), 0,
+                                            btScalar(0.02), btScalar(0.02));
+    btCollisionAlgorithmConstructionInfo inner(ci.m_dispatcher1, 0);
+    inner.m_manifold = &m_slot->manifold;
+    m_inner = world->defaultCreateFunc(a->getCollisionShape()->getShapeType(),
+                                       b->getCollisionShape()->getShapeType())
+                  ->CreateCollisionAlgorithm(inner, a, b);
+  }
+}
+
+VolumeContactAlgorithm::~VolumeContactAlgorithm() {
+  if (m_inner) {
+    m_inner->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(m_inner);
+  }
+  m_world->freeSlot(m_slot);
+}
+
+void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* body0Wrap,
+                                              const btCollisionObjectWrapper* body1Wrap,
+                                              const btDispatcherInfo& info, btManifoldResult*) {
+  const btCollisionObjectWrapper* a = m_swapped ? body1Wrap : body0Wrap;
+  const btCollisionObjectWrapper* b = m_swapped ? body0Wrap : body1Wrap;
+  const ShapeEntry* sa = m_world->shape(a->getCollisionShape());
+  const ShapeEntry* sb = m_world->shape(b->getCollisionShape());
+  if (!sa || !sb) return;
+  const btTransform& X_WA = a->getWorldTransform();
+  const btTransform& X_WB = b->getWorldTransform();
+
+  if (m_inner) {
+    // Penetration method: Bullet's contact points, in a manifold only the force stage reads.
+    btManifoldResult result(a, b);
+    result.setPersistentManifold(&m_slot->manifold);
+    m_inner->processCollision(a, b, info, &result);
+    if (m_slot->manifold.getNumContacts() == 0) {
+      m_world->release(m_slot);
+      return;
+    }
+  } else {
+    // Early-out: bounding spheres, or the sphere of A against B's plane.
+    bool apart = false;
+    if (sb->kind == ShapeEntry::Kind::Plane) {
+      const btVector3 n = X_WB.getBasis() * toBullet(sb->plane.n);
+      const btScalar d = btScalar(sb->plane.d) + n.dot(X_WB.getOrigin());
+      const Vec3 c = sa->kind == ShapeEntry::Kind::Polygon
+                         ? Vec3(sa->polygon.boundingCenter.x(), sa->polygon.boundingCenter.y(), 0)
+                         : sa->polyhedron.boundingCenter;
+      const double r = sa->kind == ShapeEntry::Kind::Polygon ? sa->polygon.boundingRadius
+                                                             : sa->polyhedron.boundingRadius;
+      apart = n.dot(X_WA * toBullet(c)) - d >= r;
+    } else if (sa->kind == ShapeEntry::Kind::Polygon) {
+      const Vec2& ca = sa->polygon.boundingCenter;
+      const Vec2& cb = sb->polygon.boundingCenter;
+      const btVector3 d = X_WA * btVector3(ca.x(), ca.y(), 0) - X_WB * btVector3(cb.x(), cb.y(), 0);
+      const double r = sa->polygon.boundingRadius + sb->polygon.boundingRadius;
+      apart = d.x() * d.x() + d.y() * d.y() >= r * r;
+    } else {
+      const btVector3 d = X_WA * toBullet(sa->polyhedron.boundingCenter) -
+                          X_WB * toBullet(sb->polyhedron.boundingCenter);
+      const double r = sa->polyhedron.boundingRadius + sb->polyhedron.boundingRadius;
+      apart = d.length2() >= r * r;
+    }
+    if (apart) {
+      m_world->release(m_slot);
+      return;
+    }
+  }
+  m_world->record({const_cast<btCollisionObject*>(a->getCollisionObject()),
+                   const_cast<btCollisionObject*>(b->getCollisionObject()), sa, sb, X_WA, X_WB,
+                   m_slot, m_inner != nullptr});
+}
+
+btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorithm(
+    btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0Wrap,
+    const btCollisionObjectWrapper* body1Wrap) {
+  const btCollisionObject* o0 = body0Wrap->getCollisionObject();
+  const btCollisionObject* o1 = body1Wrap->getCollisionObject();
+  if (!m_world->selects(o0, o1)) {
+    return m_world
+        ->defaultCreateFunc(body0Wrap->getCollisionShape()->getShapeType(),
+                            body1Wrap->getCollisionShape()->getShapeType())
+        ->CreateCollisionAlgorithm(ci, body0Wrap, body1Wrap);
+  }
+  void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(VolumeContactAlgorithm));
+  return new (mem) VolumeContactAlgorithm(ci, body0Wrap, body1Wrap, m_world, m_swapped);
+}
+
+}  // namespace bullet_ext

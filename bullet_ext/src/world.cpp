@@ -1,0 +1,644 @@
+// The installed world: shapes, pair slots, the force stage's computation, install/uninstall.
+#include <BulletCollision/CollisionDispatch/btCollisionConfiguration.h>
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <LinearMath/btPoolAllocator.h>
+#include <BulletCollision/CollisionShapes/btBox2dShape.h>
+#include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletCollision/CollisionShapes/btCompoundShape.h>
+#include <BulletCollision/CollisionShapes/btConvex2dShape.h>
+#include <BulletCollision/CollisionShapes/btConvexHullShape.h>
+#include <BulletCollision/CollisionShapes/btConvexPointCloudShape.h>
+#include <BulletCollision/CollisionShapes/btStaticPlaneShape.h>
+#include <BulletDynamics/Dynamics/btDiscreteDynamicsWorld.h>
+#include <BulletDynamics/Dynamics/btRigidBody.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "volume_algorithm.h"
+#include "world_impl.h"
+
+namespace bullet_ext {
+namespace {
+
+// Read access to the world's solver ownership flag: setConstraintSolver frees an owned
+// solver, so install clears the flag first and uninstall puts it back.
+struct SolverOwnership : btDiscreteDynamicsWorld {
+  using btDiscreteDynamicsWorld::m_ownsConstraintSolver;
+};
+bool& ownsSolver(btDiscreteDynamicsWorld& w) { return w.*(&SolverOwnership::m_ownsConstraintSolver); }
+
+// The shape types the volume model handles, and which of them are planar.
+constexpr int kSolidTypes[] = {BOX_SHAPE_PROXYTYPE, CONVEX_HULL_SHAPE_PROXYTYPE,
+                               CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE};
+constexpr int kPlanarTypes[] = {CONVEX_2D_SHAPE_PROXYTYPE, BOX_2D_SHAPE_PROXYTYPE};
+
+std::string num(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
+// 2D convex hull (counter-clockwise, collinear points dropped) of a planar point set.
+std::vector<Vec2> hull2d(std::vector<Vec2> p) {
+  std::sort(p.begin(), p.end(), [](const Vec2& a, const Vec2& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  std::vector<Vec2> h(2 * p.size());
+  size_t k = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross2(h[k - 1] - h[k - 2], p[i] - h[k - 2]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && cross2(h[k - 1] - h[k - 2], p[i] - h[k - 2]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  h.resize(k > 1 ? k - 1 : k);
+  return h;
+}
+
+ShapeEntry buildShape(const btCollisionShape* s) {
+  ShapeEntry e;
+  e.scaling = s->getLocalScaling();
+  switch (s->getShapeType()) {
+    case BOX_SHAPE_PROXYTYPE:
+      e.polyhedron = makePolyhedron(*static_cast<const btBoxShape*>(s));
+      break;
+    case CONVEX_HULL_SHAPE_PROXYTYPE:
+      e.polyhedron = makePolyhedron(*static_cast<const btConvexHullShape*>(s));
+      break;
+    case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
+      const auto* c = static_cast<const btConvexPointCloudShape*>(s);
+      std::vector<Vec3> pts;
+      for (int i = 0; i < c->getNumPoints(); ++i) pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.scaling));
+      e.polyhedron = makeConvexHull(pts, "btConvexPointCloudShape");
+      break;
+    }
+    case STATIC_PLANE_PROXYTYPE: {
+      const auto* p = static_cast<const btStaticPlaneShape*>(s);
+      const Vec3 n = toEigen(p->getPlaneNormal());
+      if (!(n.norm() > 0) || !n.allFinite()) throw InvalidInput("btStaticPlaneShape: the normal is zero or not finite");
+      e.kind = ShapeEntry::Kind::Plane;
+      e.plane.n = n.normalized();
+      e.plane.d = p->getPlaneConstant() / n.norm();
+      break;
+    }
+    case BOX_2D_SHAPE_PROXYTYPE: {
+      const btVector3 h = static_cast<const btBox2dShape*>(s)->getHalfExtentsWithMargin();
+      e.kind = ShapeEntry::Kind::Polygon;
+      e.polygon = makeRectangle(Vec2(h.x(), h.y()), "btBox2dShape");
+      break;
+    }
+    case CONVEX_2D_SHAPE_PROXYTYPE: {
+      const btConvexShape* child = static_cast<const btConvex2dShape*>(s)->getChildShape();
+      std::vector<Vec2> pts;
+      if (child->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE) {
+        const auto* h = static_cast<const btConvexHullShape*>(child);
+        for (int i = 0; i < h->getNumPoints(); ++i) {
+          const btVector3 q = h->getUnscaledPoints()[i] * h->getLocalScaling();
+          pts.emplace_back(q.x(), q.y());
+        }
+      } else if (child->getShapeType() == BOX_SHAPE_PROXYTYPE) {
+        const btVector3 h = static_cast<const btBoxShape*>(child)->getHalfExtentsWithMargin();
+        pts = {{-h.x(), -h.y()}, {h.x(), -h.y()}, {h.x(), h.y()}, {-h.x(), h.y()}};
+      } else {
+        throw InvalidInput("btConvex2dShape: the child must be a btConvexHullShape or btBoxShape");
+      }
+      e.kind = ShapeEntry::Kind::Polygon;
+      e.polygon = makePolygon(hull2d(pts), "btConvex2dShape");
+      break;
+    }
+    default:
+      throw InvalidInput("shape type " + std::to_string(s->getShapeType()) + " is not handled by volume contact");
+  }
+  return e;
+}
+
+bool handled(int type) {
+  for (int t : kSolidTypes)
+    if (t == type) return true;
+  for (int t : kPlanarTypes)
+    if (t == type) return true;
+  return type == STATIC_PLANE_PROXYTYPE;
+}
+
+// Every shape an object uses, compound children included.
+void forEachShape(const btCollisionShape* s, const std::function<void(const btCollisionShape*)>& f) {
+  if (s->getShapeType() == COMPOUND_SHAPE_PROXYTYPE) {
+    const auto* c = static_cast<const btCompoundShape*>(s);
+    for (int i = 0; i < c->getNumChildShapes(); ++i) forEachShape(c->getChildShape(i), f);
+  } else {
+    f(s);
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// Definitions
+
+WorldContactDef defaultWorldContactDef() { return WorldContactDef{}; }
+
+Material combineMaterials(const Material& a, const Material& b) {
+  Material m;
+  m.friction = std::sqrt(std::max(a.friction, 0.0) * std::max(b.friction, 0.0));
+  m.restitution = std::min(a.restitution, b.restitution);
+  return m;
+}
+
+void validateWorldContactDef(const WorldContactDef& d) {
+  validatePotential(d.potential, "def.potential");
+  if (!(d.restitution >= 0.0 && d.restitution <= 1.0)) {
+    throw InvalidInput("def.restitution must lie in [0, 1], got " + num(d.restitution));
+  }
+  if (!(d.friction >= 0.0) || !std::isfinite(d.friction)) {
+    throw InvalidInput("def.friction must be finite and not negative, got " + num(d.friction));
+  }
+  if (!(d.tangentialStiffnessRatio > 0.0) || !std::isfinite(d.tangentialStiffnessRatio)) {
+    throw InvalidInput("def.tangentialStiffnessRatio must be positive and finite, got " +
+                       num(d.tangentialStiffnessRatio));
+  }
+  if (d.method == ContactMethod::Penetration) {
+    if (!(d.penetrationKn > 0.0) || !std::isfinite(d.penetrationKn)) {
+      throw InvalidInput("def.penetrationKn must be positive and finite, got " + num(d.penetrationKn));
+    }
+    if (!(d.penetrationExponent >= 1.0) || !std::isfinite(d.penetrationExponent)) {
+      throw InvalidInput("def.penetrationExponent must be at least 1, got " + num(d.penetrationExponent));
+    }
+  }
+  if (d.selection == PairSelection::Filter && !d.filter) {
+    throw InvalidInput("def.selection is Filter but def.filter is empty");
+  }
+  if (!(d.safeTimeStepFraction > 0.0 && d.safeTimeStepFraction <= 1.0)) {
+    throw InvalidInput("def.safeTimeStepFraction must lie in (0, 1], got " + num(d.safeTimeStepFraction));
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// The installed world
+
+ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
+    : m_world(world), m_def(def) {
+  m_zeta = dampingRatioForRestitution(def.restitution);
+  m_contactDef.potential = def.potential;
+  m_contactDef.computeEnergy = def.computeEnergy;
+  m_contactDef.computeContactPoint = true;
+  m_records.reserve(1024);
+  m_accum.reserve(1024);
+  m_reports.reserve(1024);
+}
+
+ContactWorldImpl::~ContactWorldImpl() = default;
+
+void ContactWorldImpl::warn(const std::string& message) {
+  if (std::find(m_warnings.begin(), m_warnings.end(), message) == m_warnings.end() && m_warnings.size() < 100) {
+    m_warnings.push_back(message);
+  }
+}
+
+const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
+  auto it = m_shapes.find(s);
+  if (it != m_shapes.end() && it->second.scaling == s->getLocalScaling()) return &it->second;
+  if (m_badShapes.count(s)) return nullptr;
+  try {
+    ShapeEntry e = buildShape(s);
+    return &(m_shapes[s] = std::move(e));
+  } catch (const InvalidInput& e) {
+    // Mid-step: never throw. The pair is skipped and the problem reported once.
+    m_badShapes[s] = true;
+    warn(std::string("shape skipped by volume contact: ") + e.what());
+    return nullptr;
+  }
+}
+
+bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObject* b) const {
+  switch (m_def.selection) {
+    case PairSelection::All:
+      return true;
+    case PairSelection::Flagged: {
+      auto fa = m_flags.find(a), fb = m_flags.find(b);
+      return fa != m_flags.end() && fa->second && fb != m_flags.end() && fb->second;
+    }
+    case PairSelection::Filter:
+      return m_def.filter(a, b);
+  }
+  return false;
+}
+
+btCollisionAlgorithmCreateFunc* ContactWorldImpl::defaultCreateFunc(int t0, int t1) const {
+  auto* dispatcher = static_cast<btCollisionDispatcher*>(m_world.getDispatcher());
+  return dispatcher->getCollisionConfiguration()->getCollisionAlgorithmCreateFunc(t0, t1);
+}
+
+PairSlot* ContactWorldImpl::newSlot() {
+  ++m_liveSlots;
+  if (!m_freeSlots.empty()) {
+    PairSlot* s = m_freeSlots.back();
+    m_freeSlots.pop_back();
+    *s = PairSlot();
+    return s;
+  }
+  m_slotStore.emplace_back();
+  return &m_slotStore.back();
+}
+
+void ContactWorldImpl::freeSlot(PairSlot* slot) {
+  --m_liveSlots;
+  // A record of this step may still point at it: neutralise.
+  if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0) m_records[slot->recordIndex].slot = nullptr;
+  m_freeSlots.push_back(slot);
+}
+
+void ContactWorldImpl::record(const PairRecord& r) {
+  // A second dispatch in the same step (a user's own performDiscreteCollisionDetection)
+  // replaces the pair's record instead of adding a second one.
+  PairSlot* s = r.slot;
+  if (s->recordedStep == m_ledger.step && s->recordIndex >= 0) {
+    m_records[s->recordIndex] = r;
+    return;
+  }
+  s->recordedStep = m_ledger.step;
+  s->recordIndex = static_cast<int>(m_records.size());
+  m_records.push_back(r);
+}
+
+void ContactWorldImpl::release(PairSlot* slot) {
+  if (slot->state.touching) {
+    m_ledger.dissipatedFriction += slot->state.springEnergy;
+    m_ledger.dissipated += slot->state.springEnergy;
+    slot->state = PairState();
+  }
+}
+
+void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material& m) {
+  if (!(m.friction < 0 || std::isfinite(m.friction))) throw InvalidInput("material.friction must be finite");
+  if (m.restitution > 1.0 || !(m.restitution < 0 || std::isfinite(m.restitution))) {
+    throw InvalidInput("material.restitution must lie in [0, 1], got " + num(m.restitution));
+  }
+  m_materials[body] = m;
+  ++m_materialVersion;
+}
+
+void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enabled) {
+  m_flags[body] = enabled;
+  // Existing pairs of this body get their algorithm again from the create functions.
+  btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
+  if (proxy) {
+    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(proxy, m_world.getDispatcher());
+  }
+}
+
+size_t ContactWorldImpl::pairStateBytes() const { return sizeof(VolumeContactAlgorithm) + sizeof(PairSlot); }
+
+void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
+  PairSlot& s = *r.slot;
+  if (s.materialVersion == m_materialVersion) return;
+  Material a{m_def.friction, m_def.restitution}, b = a;
+  if (auto it = m_materials.find(r.bodyA); it != m_materials.end()) {
+    if (it->second.friction >= 0) a.friction = it->second.friction;
+    if (it->second.restitution >= 0) a.restitution = it->second.restitution;
+  }
+  if (auto it = m_materials.find(r.bodyB); it != m_materials.end()) {
+    if (it->second.friction >= 0) b.friction = it->second.friction;
+    if (it->second.restitution >= 0) b.restitution = it->second.restitution;
+  }
+  const Material m = combineMaterials(a, b);
+  s.friction = m.friction;
+  s.zeta = dampingRatioForRestitution(m.restitution);
+  s.materialVersion = m_materialVersion;
+}
+
+// ---------------------------------------------------------------------------------------
+// The force stage's work
+
+namespace {
+BodyMotion motionOf(const btCollisionObject* o) {
+  BodyMotion m;
+  m.origin = toEigen(o->getWorldTransform().getOrigin());
+  if (const btRigidBody* b = btRigidBody::upcast(o)) {
+    m.v = toEigen(b->getLinearVelocity());
+    m.w = toEigen(b->getAngularVelocity());
+    m.invMass = b->getInvMass();
+  }
+  return m;
+}
+Pose2 planarPose(const btTransform& X) {
+  const btMatrix3x3& R = X.getBasis();
+  return Pose2(std::atan2(R[1][0], R[0][0]), Vec2(X.getOrigin().x(), X.getOrigin().y()));
+}
+}  // namespace
+
+void ContactWorldImpl::addWrench(btCollisionObject* o, const Vec3& F, const Vec3& T) {
+  btRigidBody* b = btRigidBody::upcast(o);
+  if (!b || b->getInvMass() == 0) return;
+  const int idx = o->getWorldArrayIndex();
+  if (idx < 0) return;
+  if (static_cast<int>(m_accumIndex.size()) <= idx) m_accumIndex.resize(idx + 1, -1);
+  int& slot = m_accumIndex[idx];
+  if (slot < 0) {
+    slot = static_cast<int>(m_accum.size());
+    m_accum.push_back({b, Vec3::Zero(), Vec3::Zero(), b->getTotalForce(), b->getTotalTorque()});
+  }
+  m_accum[slot].F += F;
+  m_accum[slot].T += T;
+}
+
+void ContactWorldImpl::pairVolume(const PairRecord& r) {
+  PairSlot& slot = *r.slot;
+  const ShapeEntry& A = *r.shapeA;
+  const ShapeEntry& B = *r.shapeB;
+  const Pose3 X_WA = toPose(r.X_WA);
+  const Pose3 X_WB = toPose(r.X_WB);
+  const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
+  const Vec3 oB = toEigen(r.bodyB->getWorldTransform().getOrigin());
+
+  // The conservative contact, torques about the shapes' frames.
+  Contact3 c;
+  double minVolume = 0.0;
+  if (A.kind == ShapeEntry::Kind::Polygon) {
+    const Pose2 P_WA = planarPose(r.X_WA), P_WB = planarPose(r.X_WB);
+    const Contact2 c2 = computeContact2(A.polygon, P_WA, B.polygon, P_WB, m_contactDef);
+    c.active = c2.active;
+    c.contained = c2.contained;
+    c.hasPoint = c2.hasPoint;
+    c.volume = c2.area;
+    c.energy = c2.energy;
+    c.areaVector = c2.areaVector;
+    c.force_on_A = Vec3(c2.force_on_A.x(), c2.force_on_A.y(), 0);
+    c.torque_on_A = Vec3(0, 0, c2.torque_on_A);
+    c.normal = Vec3(c2.normal.x(), c2.normal.y(), 0);
+    c.point = Vec3(c2.point.x(), c2.point.y(), X_WA.p.z());
+    minVolume = std::min(A.polygon.area, B.polygon.area);
+  } else if (B.kind == ShapeEntry::Kind::Plane) {
+    Plane3 plane_A;
+    plane_A.n = X_WA.R.transpose() * (X_WB.R * B.plane.n);
+    plane_A.d = B.plane.d + (X_WB.R * B.plane.n).dot(X_WB.p - X_WA.p);
+    const Overlap3 o = computeOverlapHalfspace3(A.polyhedron, plane_A, overlapQuery3(m_contactDef));
+    c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
+    minVolume = A.polyhedron.volume;
+  } else {
+    c = computeContact3(A.polyhedron, X_WA, B.polyhedron, X_WB, m_contactDef);
+    minVolume = std::min(A.polyhedron.volume, B.polyhedron.volume);
+  }
+  if (!c.active) {
+    release(&slot);
+    return;
+  }
+  // Torques about the bodies' centres (compound children sit away from them).
+  c.torque_on_A += (X_WA.p - oA).cross(c.force_on_A);
+
+  // Damping and friction.
+  resolveMaterial(r);
+  BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
+  const double k = effectiveStiffness(m_def.potential, c.volume, c.areaVector);
+  DissipationParams p;
+  p.zeta = slot.zeta;
+  p.friction = slot.friction;
+  p.tangentialStiffnessRatio = m_def.tangentialStiffnessRatio;
+  p.patch = m_def.patchDamping;
+  p.dt = m_world.getSolverInfo().m_timeStep;
+  const double before = slot.state.springEnergy;
+  const PairWrench w = dissipativeWrench(c, k, mA, mB, p, slot.state);
+  (void)before;
+
+  // Equal and opposite on one line: B's torque about its centre.
+  const Vec3 TB = -w.torque_on_A - (oA - oB).cross(w.force_on_A);
+  addWrench(r.bodyA, w.force_on_A, w.torque_on_A);
+  addWrench(r.bodyB, -w.force_on_A, TB);
+
+  // Ledger.
+  m_ledger.contacts += 1;
+  m_ledger.potentialContact += c.energy + w.springEnergy;
+  m_ledger.dissipatedDamping += w.dissipatedDamping;
+  m_ledger.dissipatedFriction += w.dissipatedFriction;
+  m_ledger.dissipated += w.dissipatedDamping + w.dissipatedFriction;
+  m_ledger.maxOverlapRatio = std::max(m_ledger.maxOverlapRatio, c.volume / minVolume);
+  const double invMassSum = mA.invMass + mB.invMass;
+  m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
+  if (c.contained) {
+    ++m_ledger.containedPairs;
+    warn("a body lies wholly inside another: the overlap model has no restoring force there");
+  }
+  m_reports.push_back({r.bodyA, r.bodyB, c.point, c.normal, w.force_on_A, c.volume, c.contained});
+}
+
+// The penetration baseline: F = kn d^β along Bullet's normal at each of its contact points,
+// with the same normal dashpot (and Coulomb friction without a spring, by a regularised
+// viscous law capped at μ F_n).
+void ContactWorldImpl::pairPenetration(const PairRecord& r) {
+  PairSlot& slot = *r.slot;
+  resolveMaterial(r);
+  const btPersistentManifold& m = slot.manifold;
+  const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
+  const bool aIsBody0 = m.getBody0() == r.bodyA;
+  const double invMassSum = mA.invMass + mB.invMass;
+  const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
+  const double dt = m_world.getSolverInfo().m_timeStep;
+  const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
+  bool any = false;
+  for (int i = 0; i < m.getNumContacts(); ++i) {
+    const btManifoldPoint& pt = m.getContactPoint(i);
+    const double d = -pt.getDistance();
+    if (!(d > 0)) continue;
+    any = true;
+    // normalWorldOnB points from B to body0: it pushes body0 out.
+    Vec3 n = toEigen(pt.m_normalWorldOnB);
+    if (!aIsBody0) n = -n;
+    const Vec3 x = 0.5 * (toEigen(pt.getPositionWorldOnA()) + toEigen(pt.getPositionWorldOnB()));
+    const double Fn0 = kn * std::pow(d, beta);
+    const double k = kn * beta * std::pow(d, beta - 1.0);
+    const Vec3 vRel = (mA.v + mA.w.cross(x - mA.origin)) - (mB.v + mB.w.cross(x - mB.origin));
+    const double vn = n.dot(vRel);
+    const double cn = 2.0 * slot.zeta * std::sqrt(k * mEff);
+    const double Fd = std::max(-cn * vn, -Fn0);
+    const double FN = Fn0 + Fd;
+    Vec3 F = FN * n;
+    const Vec3 vt = vRel - vn * n;
+    double powerFriction = 0.0;
+    if (slot.friction > 0) {
+      const double ct = 2.0 * std::sqrt(k * mEff);  // critically damped sliding regularisation
+      Vec3 Ft = -ct * vt;
+      if (Ft.norm() > slot.friction * FN) Ft *= slot.friction * FN / Ft.norm();
+      F += Ft;
+      powerFriction = Ft.dot(vt);
+    }
+    addWrench(r.bodyA, F, (x - mA.origin).cross(F));
+    addWrench(r.bodyB, -F, -(x - mB.origin).cross(F));
+    m_ledger.potentialContact += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
+    m_ledger.dissipatedDamping += -Fd * vn * dt;
+    m_ledger.dissipatedFriction += -powerFriction * dt;
+    m_ledger.dissipated += -Fd * vn * dt - powerFriction * dt;
+    m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
+    m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
+  }
+  if (any) m_ledger.contacts += 1;
+}
+
+void ContactWorldImpl::accumulateLedger() {
+  double K = 0, U = 0;
+  const btCollisionObjectArray& objs = m_world.getCollisionObjectArray();
+  for (int i = 0; i < objs.size(); ++i) {
+    const btRigidBody* b = btRigidBody::upcast(objs[i]);
+    if (!b || b->getInvMass() == 0) continue;
+    const double m = 1.0 / b->getInvMass();
+    const Vec3 v = toEigen(b->getLinearVelocity());
+    const Vec3 w = toEigen(b->getAngularVelocity());
+    const Mat3 R = toPose(b->getWorldTransform()).R;
+    const Vec3 Il = toEigen(b->getLocalInertia());
+    const Vec3 wl = R.transpose() * w;
+    K += 0.5 * m * v.squaredNorm() + 0.5 * wl.dot(Il.cwiseProduct(wl));
+    U -= m * toEigen(b->getGravity()).dot(toEigen(b->getWorldTransform().getOrigin()));
+  }
+  m_ledger.kinetic = K;
+  m_ledger.potentialGravity = U;
+}
+
+void ContactWorldImpl::computeAndApply() {
+  m_ledger.contacts = 0;
+  m_ledger.potentialContact = 0.0;
+  m_ledger.maxOverlapRatio = 0.0;
+  m_ledger.maxStiffnessPerMass = 0.0;
+  m_ledger.containedPairs = 0;
+  m_reports.clear();
+  m_accum.clear();
+  for (const PairRecord& r : m_records) {
+    if (!r.slot) continue;
+    if (r.penetration) {
+      pairPenetration(r);
+    } else {
+      pairVolume(r);
+    }
+  }
+  m_ledger.criticalTimeStep = m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;
+  if (m_def.computeEnergy) accumulateLedger();
+  // The one place that writes contact forces into bodies.
+  for (const Accum& a : m_accum) {
+    a.body->applyCentralForce(toBullet(a.F));
+    a.body->applyTorque(toBullet(a.T));
+  }
+}
+
+void ContactWorldImpl::restore() {
+  // Put the accumulators back exactly as they were (gravity and the user's forces stay).
+  for (const Accum& a : m_accum) {
+    a.body->clearForces();
+    a.body->applyCentralForce(a.savedForce);
+    a.body->applyTorque(a.savedTorque);
+    m_accumIndex[a.body->getWorldArrayIndex()] = -1;
+  }
+  m_accum.clear();
+  for (const PairRecord& r : m_records) {
+    if (r.slot) r.slot->recordIndex = -1;
+  }
+  m_records.clear();
+  ++m_ledger.step;
+}
+
+void ForceStage::prepareSolve(int numBodies, int numManifolds) {
+  m_world->computeAndApply();
+  m_inner->prepareSolve(numBodies, numManifolds);
+}
+
+void ForceStage::allSolved(const btContactSolverInfo& info, btIDebugDraw* debugDrawer) {
+  m_inner->allSolved(info, debugDrawer);
+  m_world->restore();
+}
+
+// ---------------------------------------------------------------------------------------
+// Install and uninstall
+
+namespace {
+void dropPairAlgorithms(btDiscreteDynamicsWorld& world) {
+  struct Drop : btOverlapCallback {
+    btDispatcher* d;
+    bool processOverlap(btBroadphasePair& pair) override {
+      if (pair.m_algorithm) {
+        pair.m_algorithm->~btCollisionAlgorithm();
+        d->freeCollisionAlgorithm(pair.m_algorithm);
+        pair.m_algorithm = nullptr;
+      }
+      return false;
+    }
+  } drop;
+  drop.d = world.getDispatcher();
+  world.getBroadphase()->getOverlappingPairCache()->processAllOverlappingPairs(&drop, world.getDispatcher());
+}
+
+class InstalledWorld : public ContactWorldImpl {
+ public:
+  InstalledWorld(btDiscreteDynamicsWorld& world, const WorldContactDef& def) : ContactWorldImpl(world, def), m_w(world) {
+    auto* dispatcher = dynamic_cast<btCollisionDispatcher*>(world.getDispatcher());
+    if (!dispatcher) throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
+    btCollisionConfiguration* config = dispatcher->getCollisionConfiguration();
+    const int pool = config->getCollisionAlgorithmPool()->getElementSize();
+    if (pool < static_cast<int>(sizeof(VolumeContactAlgorithm))) {
+      throw InvalidInput("install: the collision configuration's algorithm pool holds " + std::to_string(pool) +
+                         "-byte elements; volume contact needs " + std::to_string(sizeof(VolumeContactAlgorithm)) +
+                         " (set m_customCollisionAlgorithmMaxElementSize)");
+    }
+    // Every shape already in the world must build: errors belong here, not mid-step.
+    const btCollisionObjectArray& objs = world.getCollisionObjectArray();
+    for (int i = 0; i < objs.size(); ++i) {
+      forEachShape(objs[i]->getCollisionShape(), [&](const btCollisionShape* s) {
+        if (handled(s->getShapeType())) {
+          try {
+            buildShape(s);
+          } catch (const InvalidInput& e) {
+            throw InvalidInput("install: collision object " + std::to_string(i) + ": " + e.what());
+          }
+        }
+      });
+    }
+    // Create functions for every ordered pair of handled shapes.
+    m_straight = std::make_unique<VolumeContactAlgorithm::CreateFunc>(this, false);
+    m_swapped = std::make_unique<VolumeContactAlgorithm::CreateFunc>(this, true);
+    for (int a : kSolidTypes) {
+      for (int b : kSolidTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
+      dispatcher->registerCollisionCreateFunc(a, STATIC_PLANE_PROXYTYPE, m_straight.get());
+      dispatcher->registerCollisionCreateFunc(STATIC_PLANE_PROXYTYPE, a, m_swapped.get());
+    }
+    for (int a : kPlanarTypes)
+      for (int b : kPlanarTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
+    dropPairAlgorithms(world);
+    // The force stage around the world's solver; the world must not free that solver.
+    m_owned = ownsSolver(world);
+    ownsSolver(world) = false;
+    m_stage = std::make_unique<ForceStage>(this, world.getConstraintSolver());
+    world.setConstraintSolver(m_stage.get());
+  }
+
+  ~InstalledWorld() override {
+    auto* dispatcher = static_cast<btCollisionDispatcher*>(m_w.getDispatcher());
+    btCollisionConfiguration* config = dispatcher->getCollisionConfiguration();
+    auto restoreFunc = [&](int a, int b) {
+      dispatcher->registerCollisionCreateFunc(a, b, config->getCollisionAlgorithmCreateFunc(a, b));
+    };
+    for (int a : kSolidTypes) {
+      for (int b : kSolidTypes) restoreFunc(a, b);
+      restoreFunc(a, STATIC_PLANE_PROXYTYPE);
+      restoreFunc(STATIC_PLANE_PROXYTYPE, a);
+    }
+    for (int a : kPlanarTypes)
+      for (int b : kPlanarTypes) restoreFunc(a, b);
+    dropPairAlgorithms(m_w);
+    m_w.setConstraintSolver(m_stage->inner());
+    ownsSolver(m_w) = m_owned;
+  }
+
+ private:
+  btDiscreteDynamicsWorld& m_w;
+  std::unique_ptr<VolumeContactAlgorithm::CreateFunc> m_straight, m_swapped;
+  std::unique_ptr<ForceStage> m_stage;
+  bool m_owned = false;
+};
+}  // namespace
+
+std::unique_ptr<ContactWorld> install(btDiscreteDynamicsWorld& world, const WorldContactDef& def) {
+  validateWorldContactDef(def);
+  return std::make_unique<InstalledWorld>(world, def);
+}
+
+}  // namespace bullet_ext

@@ -1,0 +1,146 @@
+// Internals of the Bullet adapter: the shape cache, the per-step pair records, the force
+// stage (a btConstraintSolver decorator) and the installed world.
+#pragma once
+
+#include <bullet_ext/world.h>
+
+#include <BulletCollision/BroadphaseCollision/btCollisionAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
+#include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
+#include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
+#include <LinearMath/btTransform.h>
+
+#include <deque>
+#include <unordered_map>
+
+#include <bullet_ext/bullet_shapes.h>
+
+#include "contact_dynamics.h"
+
+class btCollisionShape;
+class btRigidBody;
+
+namespace bullet_ext {
+
+// A Bullet shape as the kernels see it, built on first use.
+struct ShapeEntry {
+  enum class Kind { Polyhedron, Polygon, Plane } kind = Kind::Polyhedron;
+  ConvexPolyhedron polyhedron;
+  ConvexPolygon polygon;
+  Plane3 plane;               // body frame, solid side n·x ≤ d
+  btVector3 scaling{1, 1, 1}; // the local scaling it was built with
+};
+
+// Everything a pair keeps between steps: the friction springs, the resolved material and,
+// for the penetration method, a private manifold that no solver sees.
+struct PairSlot {
+  PairState state;
+  long recordedStep = -1;  // the step whose record list holds this pair
+  int recordIndex = -1;
+  int materialVersion = -1;
+  double friction = 0.0;
+  double zeta = 0.0;
+  btPersistentManifold manifold;
+};
+
+// One pair, recorded by processCollision for the force stage of the same step.
+struct PairRecord {
+  btCollisionObject* bodyA;
+  btCollisionObject* bodyB;
+  const ShapeEntry* shapeA;
+  const ShapeEntry* shapeB;
+  btTransform X_WA;  // the shapes' world poses (compound children: the child's)
+  btTransform X_WB;
+  PairSlot* slot;
+  bool penetration;  // the slot's manifold holds Bullet's contact points
+};
+
+class ContactWorldImpl;
+
+// The force stage: applies the recorded pairs' forces in prepareSolve and restores the
+// bodies' accumulators in allSolved. Everything else goes to the wrapped solver.
+class ForceStage : public btConstraintSolver {
+ public:
+  ForceStage(ContactWorldImpl* world, btConstraintSolver* inner) : m_world(world), m_inner(inner) {}
+  void prepareSolve(int numBodies, int numManifolds) override;
+  btScalar solveGroup(btCollisionObject** bodies, int numBodies, btPersistentManifold** manifold,
+                      int numManifolds, btTypedConstraint** constraints, int numConstraints,
+                      const btContactSolverInfo& info, btIDebugDraw* debugDrawer,
+                      btDispatcher* dispatcher) override {
+    return m_inner->solveGroup(bodies, numBodies, manifold, numManifolds, constraints,
+                               numConstraints, info, debugDrawer, dispatcher);
+  }
+  void allSolved(const btContactSolverInfo& info, btIDebugDraw* debugDrawer) override;
+  void reset() override { m_inner->reset(); }
+  btConstraintSolverType getSolverType() const override { return m_inner->getSolverType(); }
+  btConstraintSolver* inner() const { return m_inner; }
+
+ private:
+  ContactWorldImpl* m_world;
+  btConstraintSolver* m_inner;
+};
+
+class ContactWorldImpl : public ContactWorld {
+ public:
+  ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldContactDef& def);
+  ~ContactWorldImpl() override;
+
+  EnergyLedger ledger() const override { return m_ledger; }
+  const std::vector<ContactReport>& contacts() const override { return m_reports; }
+  const WorldContactDef& def() const override { return m_def; }
+  void setMaterial(const btCollisionObject* body, const Material& material) override;
+  void setVolumeContact(const btCollisionObject* body, bool enabled) override;
+  size_t pairStateBytes() const override;
+  std::vector<std::string> warnings() const override { return m_warnings; }
+  void warn(const std::string& message);
+
+  // For the algorithms.
+  const ShapeEntry* shape(const btCollisionShape* s);
+  bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
+  btCollisionAlgorithmCreateFunc* defaultCreateFunc(int type0, int type1) const;
+  PairSlot* newSlot();
+  void freeSlot(PairSlot* slot);
+  void record(const PairRecord& r);
+  void release(PairSlot* slot);  // the pair separated: its springs let go
+  long step() const { return m_ledger.step; }
+
+  // For the force stage.
+  void computeAndApply();
+  void restore();
+
+ private:
+  void resolveMaterial(const PairRecord& r);
+  void pairVolume(const PairRecord& r);
+  void pairPenetration(const PairRecord& r);
+  void addWrench(btCollisionObject* body, const Vec3& F, const Vec3& T_aboutOrigin);
+  void accumulateLedger();
+
+  btDiscreteDynamicsWorld& m_world;
+  WorldContactDef m_def;
+  double m_zeta = 0.0;
+  ContactDef m_contactDef;
+
+  std::unordered_map<const btCollisionShape*, ShapeEntry> m_shapes;
+  std::unordered_map<const btCollisionObject*, Material> m_materials;
+  std::unordered_map<const btCollisionObject*, bool> m_flags;
+  int m_materialVersion = 0;
+
+  std::deque<PairSlot> m_slotStore;
+  std::vector<PairSlot*> m_freeSlots;
+  size_t m_liveSlots = 0;
+
+  std::vector<PairRecord> m_records;
+  struct Accum {
+    btRigidBody* body;
+    Vec3 F, T;
+    btVector3 savedForce, savedTorque;
+  };
+  std::vector<int> m_accumIndex;  // by world array index, -1 when untouched this step
+  std::vector<Accum> m_accum;
+  std::vector<ContactReport> m_reports;
+  EnergyLedger m_ledger;
+  std::vector<std::string> m_warnings;
+  std::unordered_map<const btCollisionShape*, bool> m_badShapes;
+};
+
+}  // namespace bullet_ext
