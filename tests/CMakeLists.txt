@@ -18,6 +18,7 @@ bullet_ext_test(test_overlap2d)
 bullet_ext_test(test_contact)
 bullet_ext_test(test_shapes)
 bullet_ext_test(test_allocation)
+bullet_ext_test(test_world)
 
 # Independent geometry oracle: qhull's halfspace intersection.
 find_package(Qhull REQUIRED)

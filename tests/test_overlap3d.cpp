@@ -330,5 +330,64 @@ TEST(Overlap3DEdgeCases, ScaleAndFarFromOrigin) {
   }
 }
 
+// ---------------------------------------------------------------------------------------
+// The half-space kernel (static planes)
+
+// The corner of a cube below a plane: the same tetrahedron as CubeCornerCutByPlane.
+TEST(OverlapHalfspace, CubeCorner) {
+  const double h = 1.0 / 3, s = 0.21;
+  const ConvexPolyhedron A = makeBox(Vec3::Constant(h));
+  Plane3 plane;
+  plane.n = -Vec3::Ones().normalized();
+  plane.d = -(3 * h - s) / std::sqrt(3.0);
+  const Overlap3 o = computeOverlapHalfspace3(A, plane);
+  ASSERT_TRUE(o.overlapping);
+  EXPECT_NEAR(o.volume, s * s * s / 6, 1e-15);
+  expectVecNear(o.p_AC_A, Vec3::Constant(h - s / 4), 1e-14, "centroid");
+  expectVecNear(o.S_B, -0.5 * s * s * Vec3::Ones(), 1e-14, "S_B");
+  // Separated, touching and wholly inside.
+  plane.d = -3 * h / std::sqrt(3.0);
+  EXPECT_FALSE(computeOverlapHalfspace3(A, plane).overlapping);
+  plane.d = 10.0;
+  const Overlap3 in = computeOverlapHalfspace3(A, plane);
+  EXPECT_TRUE(in.contained);
+  EXPECT_NEAR(in.volume, A.volume, 1e-14);
+  EXPECT_EQ(in.S_B.norm(), 0.0);
+}
+
+// The half-space agrees with a huge box whose face is the plane, and its area vector is
+// the gradient of V.
+TEST(OverlapHalfspace, AgreesWithHugeBoxAndGradient) {
+  std::mt19937 rng(12);
+  const ConvexPolyhedron big = makeBox(Vec3::Constant(50.0));
+  for (int trial = 0; trial < 20; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 8 + trial);
+    const Vec3 n = testing::randomRotation(rng) * Vec3::UnitZ();
+    std::uniform_real_distribution<double> u(-0.5, 0.3);
+    Plane3 plane;
+    plane.n = n;
+    plane.d = u(rng);
+    // The huge box with its +z face on the plane.
+    const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), n).toRotationMatrix();
+    const Pose3 X_AB(R, n * (plane.d - 50.0));
+    const Overlap3 hs = computeOverlapHalfspace3(A, plane);
+    const Overlap3 bx = computeOverlap3(A, big, X_AB);
+    ASSERT_EQ(hs.overlapping, bx.overlapping) << trial;
+    if (!hs.overlapping) continue;
+    EXPECT_NEAR(hs.volume, bx.volume, 1e-11) << trial;
+    expectVecNear(hs.S_B, bx.S_B, 1e-11, "S_B");
+    expectVecNear(hs.M_B, bx.M_B, 1e-10, "M_B");
+    const double hstep = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      Plane3 p1 = plane, p2 = plane;
+      // Moving A by +e is moving the plane by -e in A's frame.
+      p1.d -= n[k] * hstep;
+      p2.d += n[k] * hstep;
+      const double g = (computeOverlapHalfspace3(A, p1).volume - computeOverlapHalfspace3(A, p2).volume) / (2 * hstep);
+      EXPECT_NEAR(g, hs.S_A[k], 1e-6 * (hs.S_A.norm() + 1e-3)) << trial;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace bullet_ext

@@ -11,6 +11,11 @@ double effectiveStiffness(const Potential& potential, double V, double S) {
   return potential.derivative(V) * S * S / (2 * V);
 }
 
+double power(const Dissipative& d, const Vec3& x, const BodyMotion& A, const BodyMotion& B) {
+  const Vec3 vRel = (A.v + A.w.cross(x - A.origin)) - (B.v + B.w.cross(x - B.origin));
+  return d.force.dot(vRel) + d.couple.dot(A.w - B.w);
+}
+
 PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, const BodyMotion& B,
                              const DissipationParams& p, PairState& s) {
   PairWrench out;
@@ -36,19 +41,12 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   const double cn = 2.0 * p.zeta * std::sqrt(k * mEff);
   const double Fd = std::max(-cn * vn, -Fn);
   const double FN = Fn + Fd;
-  Vec3 F = Fd * n;  // added at the contact point
-  Vec3 T = Vec3::Zero();
-  double powerDamping = Fd * vn;
+  out.damping.force = Fd * n;  // at the contact point
 
   // Rolling dashpot over the patch.
-  if (p.patch && cn > 0) {
-    const Vec3 Tr = -cn * (S / 12.0) * wt;
-    T += Tr;
-    powerDamping += Tr.dot(wt);
-  }
+  if (p.patch && cn > 0) out.damping.couple = -cn * (S / 12.0) * wt;
 
   // Friction: tangential and twisting Cundall-Strack springs.
-  double powerFriction = 0.0;
   double springEnergy = 0.0;
   if (p.friction > 0 && k > 0) {
     const double kt = p.tangentialStiffnessRatio * k;
@@ -67,8 +65,7 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
       xi = -Ft / kt;
     }
     s.spring = xi;
-    F += Ft;
-    powerFriction += Ft.dot(vt);
+    out.friction.force = Ft;
     springEnergy += 0.5 * kt * xi.squaredNorm();
     if (p.patch && S > 0) {
       const double ktw = kt * S / 6.0, ctw = ct * S / 6.0;
@@ -80,8 +77,7 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
         psi = -Ttw / ktw;
       }
       s.twist = psi;
-      T += Ttw * n;
-      powerFriction += Ttw * wn;
+      out.friction.couple = Ttw * n;
       springEnergy += 0.5 * ktw * psi * psi;
     }
   } else {
@@ -89,13 +85,12 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
     s.twist = 0.0;
   }
 
-  // Wrench on A about its origin; the energy taken is minus the power, less what the springs
-  // stored.
+  // Wrench on A about its origin.
+  const Vec3 F = out.damping.force + out.friction.force;
   out.force_on_A += F;
-  out.torque_on_A += (x - A.origin).cross(F) + T;
-  out.dissipatedDamping = -powerDamping * p.dt;
-  out.dissipatedFriction = -powerFriction * p.dt - (springEnergy - s.springEnergy);
+  out.torque_on_A += (x - A.origin).cross(F) + out.damping.couple + out.friction.couple;
   out.springEnergy = springEnergy;
+  out.springEnergyChange = springEnergy - s.springEnergy;
   s.springEnergy = springEnergy;
   s.touching = true;
   return out;

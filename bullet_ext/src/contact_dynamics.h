@@ -12,7 +12,7 @@
 //                    μ F_N r, r = (2/3) sqrt(S/π).
 // Equal and opposite wrenches go to the two bodies (about a common point), so momentum is
 // conserved. The energy these forces take out of the motion this step is reported, split
-// into damping and friction, with the change of the springs' stored energy accounted.
+// as dissipative wrenches, with the change of the springs' stored energy.
 #pragma once
 
 #include <bullet_ext/contact.h>
@@ -41,13 +41,26 @@ struct DissipationParams {
   double dt = 0.0;
 };
 
-struct PairWrench {
-  Vec3 force_on_A = Vec3::Zero();
-  Vec3 torque_on_A = Vec3::Zero();  // about A's origin
-  double dissipatedDamping = 0.0;   // energy taken this step
-  double dissipatedFriction = 0.0;
-  double springEnergy = 0.0;        // stored at the end of this step
+// The non-conservative part of a pair's wrench, split by what it dissipates: a force at
+// the contact point and a couple.
+struct Dissipative {
+  Vec3 force = Vec3::Zero();
+  Vec3 couple = Vec3::Zero();
 };
+
+struct PairWrench {
+  Vec3 force_on_A = Vec3::Zero();   // model + damping + friction
+  Vec3 torque_on_A = Vec3::Zero();  // about A's origin
+  Dissipative damping;              // normal and rolling dashpots, on A
+  Dissipative friction;             // tangential and twisting springs and dashpots, on A
+  double springEnergy = 0.0;        // stored at the end of this step
+  double springEnergyChange = 0.0;
+};
+
+// The power of a dissipative wrench on A (and its opposite on B) at the bodies' velocities.
+// Over a step its work is dt times the mean of the power before and after the velocity
+// update: exactly the kinetic energy it removes, since ΔK = F·(v_n + v_{n+1})/2 dt.
+double power(const Dissipative& d, const Vec3& point, const BodyMotion& A, const BodyMotion& B);
 
 // The effective normal stiffness dF/dd of a contact: φ''(V) S² for potentials whose φ''
 // is positive; for the linear potential, whose face contact has none, the geometric part

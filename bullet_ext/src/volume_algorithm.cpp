@@ -18,10 +18,10 @@ VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstru
     // Bullet's own algorithm for the pair, writing into the slot's private manifold.
     const btCollisionObjectWrapper* a = swapped ? body1Wrap : body0Wrap;
     const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
-    m_slot->manifold = btPersistentManifold(a->getCollisionObject(), b->getCollisionObject(), 0,
-                                            btScalar(0.02), btScalar(0.02));
+    m_slot->manifold = std::make_unique<btPersistentManifold>(
+        a->getCollisionObject(), b->getCollisionObject(), 0, btScalar(0.02), btScalar(0.02));
     btCollisionAlgorithmConstructionInfo inner(ci.m_dispatcher1, 0);
-    inner.m_manifold = &m_slot->manifold;
+    inner.m_manifold = m_slot->manifold.get();
     m_inner = world->defaultCreateFunc(a->getCollisionShape()->getShapeType(),
                                        b->getCollisionShape()->getShapeType())
                   ->CreateCollisionAlgorithm(inner, a, b);
@@ -50,9 +50,9 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
   if (m_inner) {
     // Penetration method: Bullet's contact points, in a manifold only the force stage reads.
     btManifoldResult result(a, b);
-    result.setPersistentManifold(&m_slot->manifold);
+    result.setPersistentManifold(m_slot->manifold.get());
     m_inner->processCollision(a, b, info, &result);
-    if (m_slot->manifold.getNumContacts() == 0) {
+    if (m_slot->manifold->getNumContacts() == 0) {
       m_world->release(m_slot);
       return;
     }

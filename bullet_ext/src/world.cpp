@@ -189,6 +189,7 @@ ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldCo
   m_records.reserve(1024);
   m_accum.reserve(1024);
   m_reports.reserve(1024);
+  m_taken.reserve(1024);
 }
 
 ContactWorldImpl::~ContactWorldImpl() = default;
@@ -238,7 +239,8 @@ PairSlot* ContactWorldImpl::newSlot() {
   if (!m_freeSlots.empty()) {
     PairSlot* s = m_freeSlots.back();
     m_freeSlots.pop_back();
-    *s = PairSlot();
+    s->~PairSlot();
+    new (s) PairSlot();
     return s;
   }
   m_slotStore.emplace_back();
@@ -267,8 +269,7 @@ void ContactWorldImpl::record(const PairRecord& r) {
 
 void ContactWorldImpl::release(PairSlot* slot) {
   if (slot->state.touching) {
-    m_ledger.dissipatedFriction += slot->state.springEnergy;
-    m_ledger.dissipated += slot->state.springEnergy;
+    m_dissipatedFriction += slot->state.springEnergy;
     slot->state = PairState();
   }
 }
@@ -291,7 +292,11 @@ void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enab
   }
 }
 
-size_t ContactWorldImpl::pairStateBytes() const { return sizeof(VolumeContactAlgorithm) + sizeof(PairSlot); }
+size_t ContactWorldImpl::pairStateBytes() const {
+  size_t bytes = sizeof(VolumeContactAlgorithm) + sizeof(PairSlot);
+  if (m_def.method == ContactMethod::Penetration) bytes += sizeof(btPersistentManifold);
+  return bytes;
+}
 
 void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
   PairSlot& s = *r.slot;
@@ -400,9 +405,9 @@ void ContactWorldImpl::pairVolume(const PairRecord& r) {
   p.tangentialStiffnessRatio = m_def.tangentialStiffnessRatio;
   p.patch = m_def.patchDamping;
   p.dt = m_world.getSolverInfo().m_timeStep;
-  const double before = slot.state.springEnergy;
   const PairWrench w = dissipativeWrench(c, k, mA, mB, p, slot.state);
-  (void)before;
+  m_taken.push_back({r.bodyA, r.bodyB, c.point, w.damping, w.friction, power(w.damping, c.point, mA, mB),
+                     power(w.friction, c.point, mA, mB)});
 
   // Equal and opposite on one line: B's torque about its centre.
   const Vec3 TB = -w.torque_on_A - (oA - oB).cross(w.force_on_A);
@@ -412,9 +417,7 @@ void ContactWorldImpl::pairVolume(const PairRecord& r) {
   // Ledger.
   m_ledger.contacts += 1;
   m_ledger.potentialContact += c.energy + w.springEnergy;
-  m_ledger.dissipatedDamping += w.dissipatedDamping;
-  m_ledger.dissipatedFriction += w.dissipatedFriction;
-  m_ledger.dissipated += w.dissipatedDamping + w.dissipatedFriction;
+  m_dissipatedFriction -= w.springEnergyChange;
   m_ledger.maxOverlapRatio = std::max(m_ledger.maxOverlapRatio, c.volume / minVolume);
   const double invMassSum = mA.invMass + mB.invMass;
   m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
@@ -431,12 +434,11 @@ void ContactWorldImpl::pairVolume(const PairRecord& r) {
 void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   PairSlot& slot = *r.slot;
   resolveMaterial(r);
-  const btPersistentManifold& m = slot.manifold;
+  const btPersistentManifold& m = *slot.manifold;
   const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
   const bool aIsBody0 = m.getBody0() == r.bodyA;
   const double invMassSum = mA.invMass + mB.invMass;
   const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
-  const double dt = m_world.getSolverInfo().m_timeStep;
   const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
   bool any = false;
   for (int i = 0; i < m.getNumContacts(); ++i) {
@@ -457,20 +459,21 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
     const double FN = Fn0 + Fd;
     Vec3 F = FN * n;
     const Vec3 vt = vRel - vn * n;
-    double powerFriction = 0.0;
+    Taken taken{r.bodyA, r.bodyB, x, {}, {}, 0.0, 0.0};
+    taken.damping.force = Fd * n;
+    taken.powerDamping = Fd * vn;
     if (slot.friction > 0) {
       const double ct = 2.0 * std::sqrt(k * mEff);  // critically damped sliding regularisation
       Vec3 Ft = -ct * vt;
       if (Ft.norm() > slot.friction * FN) Ft *= slot.friction * FN / Ft.norm();
       F += Ft;
-      powerFriction = Ft.dot(vt);
+      taken.friction.force = Ft;
+      taken.powerFriction = Ft.dot(vt);
     }
+    m_taken.push_back(taken);
     addWrench(r.bodyA, F, (x - mA.origin).cross(F));
     addWrench(r.bodyB, -F, -(x - mB.origin).cross(F));
     m_ledger.potentialContact += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
-    m_ledger.dissipatedDamping += -Fd * vn * dt;
-    m_ledger.dissipatedFriction += -powerFriction * dt;
-    m_ledger.dissipated += -Fd * vn * dt - powerFriction * dt;
     m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
     m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
   }
@@ -497,6 +500,10 @@ void ContactWorldImpl::accumulateLedger() {
 }
 
 void ContactWorldImpl::computeAndApply() {
+  // The ledger describes the start of this step: dissipation through the last step.
+  m_ledger.dissipatedDamping = m_dissipatedDamping;
+  m_ledger.dissipatedFriction = m_dissipatedFriction;
+  m_ledger.dissipated = m_dissipatedDamping + m_dissipatedFriction;
   m_ledger.contacts = 0;
   m_ledger.potentialContact = 0.0;
   m_ledger.maxOverlapRatio = 0.0;
@@ -504,6 +511,7 @@ void ContactWorldImpl::computeAndApply() {
   m_ledger.containedPairs = 0;
   m_reports.clear();
   m_accum.clear();
+  m_taken.clear();
   for (const PairRecord& r : m_records) {
     if (!r.slot) continue;
     if (r.penetration) {
@@ -522,6 +530,14 @@ void ContactWorldImpl::computeAndApply() {
 }
 
 void ContactWorldImpl::restore() {
+  // What damping and friction took: their work over the step's displacement.
+  const double dt = m_world.getSolverInfo().m_timeStep;
+  for (const Taken& t : m_taken) {
+    const BodyMotion A = motionOf(t.bodyA), B = motionOf(t.bodyB);
+    m_dissipatedDamping -= 0.5 * (t.powerDamping + power(t.damping, t.point, A, B)) * dt;
+    m_dissipatedFriction -= 0.5 * (t.powerFriction + power(t.friction, t.point, A, B)) * dt;
+  }
+  m_taken.clear();
   // Put the accumulators back exactly as they were (gravity and the user's forces stay).
   for (const Accum& a : m_accum) {
     a.body->clearForces();

@@ -11,6 +11,7 @@
 #include <LinearMath/btTransform.h>
 
 #include <deque>
+#include <memory>
 #include <unordered_map>
 
 #include <bullet_ext/bullet_shapes.h>
@@ -40,7 +41,7 @@ struct PairSlot {
   int materialVersion = -1;
   double friction = 0.0;
   double zeta = 0.0;
-  btPersistentManifold manifold;
+  std::unique_ptr<btPersistentManifold> manifold;  // penetration method only
 };
 
 // One pair, recorded by processCollision for the force stage of the same step.
@@ -138,6 +139,18 @@ class ContactWorldImpl : public ContactWorld {
   std::vector<int> m_accumIndex;  // by world array index, -1 when untouched this step
   std::vector<Accum> m_accum;
   std::vector<ContactReport> m_reports;
+  // This step's dissipative wrenches; their work is taken in restore(), with the velocities
+  // the step produced.
+  struct Taken {
+    btCollisionObject* bodyA;
+    btCollisionObject* bodyB;
+    Vec3 point;
+    Dissipative damping, friction;
+    double powerDamping, powerFriction;  // at the step's initial velocities
+  };
+  double m_dissipatedDamping = 0.0;   // running totals, through the last completed step
+  double m_dissipatedFriction = 0.0;
+  std::vector<Taken> m_taken;
   EnergyLedger m_ledger;
   std::vector<std::string> m_warnings;
   std::unordered_map<const btCollisionShape*, bool> m_badShapes;

@@ -1,1 +1,113 @@
-int main(){}
+// contact_probe: the energy-conserving overlap contact model (Feng, Han & Owen 2012) on
+// pairs of convex bodies read from a JSON case file; one JSON line per case on stdout.
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "probe.h"
+
+#ifndef CONTACT_PROBE_VERSION
+#define CONTACT_PROBE_VERSION "unknown"
+#endif
+
+namespace {
+
+constexpr const char* kFooter = R"(INPUT
+  A JSON object (the file, or standard input for "-"):
+    {"potential": {"model": "linear" | "hertz" | "power", "kn": 1.0, "m": 2.0},
+     "cases": [{"id": "c1", "a": BODY, "b": BODY}, ...]}
+  "potential" and each of its fields are optional (defaults: power, kn = 1, m = 2; m is
+  used by "power" only). phi(V) = kn V (linear), (2/3) kn V^1.5 (hertz), kn V^m / m
+  (power), V the overlap volume (3D) or area (2D). "id" is a string or a number; when
+  absent the case's 0-based index is used.
+  3D BODY: {"shape": "hull", "vertices": [[x,y,z], ...], "position": [x,y,z],
+            "orientation": [qx,qy,qz,qw]}
+        or {"shape": "box", "half_extents": [hx,hy,hz], "position": ..., "orientation": ...}
+  2D BODY: {"shape": "polygon", "vertices": [[x,y], ...], "position": [x,y], "angle": rad}
+  Vertices are in the body frame; a world point is position + R(q) local, with q a unit
+  quaternion in Bullet's order (x, y, z, w) (the angle turns counter-clockwise in 2D).
+  position defaults to zero, orientation to identity, angle to 0. A hull is the convex hull
+  of at least 4 non-coplanar points; a polygon's vertices must be convex and
+  counter-clockwise. Both bodies of a case are polygons (2D) or neither (3D).
+
+OUTPUT
+  JSON Lines on stdout: one object per case, in input order, doubles to full precision.
+  3D: {"id", "volume", "centroid": [x,y,z], "force_on_a": [3], "torque_on_a": [3],
+       "contact_point": [3], "normal": [3], "potential_energy"}
+  2D: the same with "area" for "volume", 2-vectors and a scalar "torque_on_a".
+  World frame throughout. force_on_a = phi'(V) S_B, S_B the area vector of the part of B's
+  surface inside A: it pushes A out of B (B gets the opposite force on the same line of
+  action). torque_on_a is about A's position (its reference point, the centre of mass in a
+  simulation). normal is the unit force direction; contact_point is where the line of action meets the plane through the
+  overlap's centroid with that normal (2D corner contacts: the chord's midpoint).
+  Separated bodies: volume 0, zero force and torque, null centroid, contact_point, normal.
+  One body wholly inside the other: volume and centroid, zero force and torque, null point
+  and normal, and "contained": true (the model gives no restoring force there).
+  A case may carry "warnings": a list of strings (unknown keys, ignored points, ...).
+  A case with bad input answers {"id", "error": "cases[i].a.orientation: ..."}, naming the
+  field, and the run goes on.
+
+EXIT STATUS
+  0  every case answered;  1  at least one case has an "error";
+  2  the file cannot be read, is not valid JSON (stderr gives line and column), its top
+     level is malformed (no "cases" array) or its potential is bad; or a usage error.)";
+
+// The whole of a stream; false (errno set) when reading failed.
+bool readAll(std::FILE* f, std::string& text) {
+  char buffer[1 << 16];
+  std::size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
+  return std::ferror(f) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"contact_probe " CONTACT_PROBE_VERSION
+               ": forces, torques, contact points and energies of the energy-conserving overlap "
+               "contact model (Feng, Han & Owen 2012) for pairs of convex bodies."};
+  std::string input;
+  app.add_option("input", input, "case file (JSON), or - for standard input")->required();
+  app.set_version_flag("--version", "contact_probe " CONTACT_PROBE_VERSION);
+  app.footer(kFooter);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? contact_probe::kExitOk : contact_probe::kExitFileError;
+  }
+
+  std::string text;
+  std::string source = input;
+  if (input == "-") {
+    source = "<stdin>";
+    if (!readAll(stdin, text)) {
+      std::cerr << "contact_probe: cannot read standard input: " << std::strerror(errno) << '\n';
+      return contact_probe::kExitFileError;
+    }
+  } else {
+    std::error_code ec;
+    if (std::filesystem::is_directory(input, ec)) {
+      std::cerr << "contact_probe: cannot read " << input << ": is a directory\n";
+      return contact_probe::kExitFileError;
+    }
+    std::FILE* f = std::fopen(input.c_str(), "rb");
+    if (f == nullptr) {
+      std::cerr << "contact_probe: cannot read " << input << ": " << std::strerror(errno) << '\n';
+      return contact_probe::kExitFileError;
+    }
+    const bool ok = readAll(f, text);
+    const int readErrno = errno;
+    std::fclose(f);
+    if (!ok) {
+      std::cerr << "contact_probe: cannot read " << input << ": " << std::strerror(readErrno)
+                << '\n';
+      return contact_probe::kExitFileError;
+    }
+  }
+  return contact_probe::runText(text, source, std::cout, std::cerr);
+}

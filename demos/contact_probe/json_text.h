@@ -1,0 +1,34 @@
+// Reading a JSON document so that the first error is reported by line and column.
+//
+// nlohmann's parse_error carries a byte offset only, and its number-overflow error
+// (out_of_range 406, e.g. for 1e400) carries none; parsing through a SAX handler gets the
+// offset of every kind of error, and positionOf() turns it into a line and a column.
+#pragma once
+
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace contact_probe {
+
+// 1-based line and 1-based column (counted in bytes) of a character of a text.
+struct TextPosition {
+  std::size_t line = 1;
+  std::size_t column = 1;
+};
+
+// The position of the byte at 0-based `offset` of `text`; an offset past the end gives the
+// position just after the last byte.
+TextPosition positionOf(const std::string& text, std::size_t offset);
+
+struct JsonParseResult {
+  bool ok = false;
+  nlohmann::json value;  // the document when ok
+  TextPosition where;    // the offending character when not ok
+  std::string message;   // what is wrong, without nlohmann's "[json.exception...]" prefix
+};
+
+// Parses one JSON document (trailing non-whitespace is an error). Never throws.
+JsonParseResult parseJson(const std::string& text);
+
+}  // namespace contact_probe

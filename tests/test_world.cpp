@@ -1,0 +1,632 @@
+// Volume contact inside a btDiscreteDynamicsWorld: energy and momentum of elastic scenes,
+// substeps, restitution, stacking, friction, coexistence with Bullet's own contacts and
+// joints, sleeping, compounds, the planar model and bad input.
+#include <bullet_ext/bullet_shapes.h>
+#include <bullet_ext/world.h>
+#include <gtest/gtest.h>
+
+#include <BulletCollision/CollisionShapes/btBox2dShape.h>
+
+#include "../bullet_ext/src/contact_dynamics.h"
+#include "testing/bullet_world.h"
+#include "testing/test_shapes.h"
+
+namespace bullet_ext {
+namespace {
+
+using testing::BulletWorld;
+using testing::pose;
+
+// Boxes of 0.2 m and 1 kg; kn gives a face stiffness kn a² ≈ 1e6 N/m for m = 2.
+constexpr double kHalf = 0.1;
+constexpr double kKn = 6e8;
+
+WorldContactDef elasticDef(const Potential& p = powerPotential(kKn, 2.0)) {
+  WorldContactDef def = defaultWorldContactDef();
+  def.potential = p;
+  def.restitution = 1.0;
+  def.friction = 0.0;
+  return def;
+}
+
+double horizontal(const btVector3& v) { return std::sqrt(v.x() * v.x() + v.y() * v.y()); }
+
+// ---------------------------------------------------------------------------------------
+// Elastic closed systems
+
+struct ElasticRun {
+  double maxRelError = 0;   // max |E - E0| / E0 over the run
+  double finalRelError = 0; // after separation
+  double maxMomentumError = 0;
+  double maxAngularMomentumError = 0;
+  bool collided = false;
+  bool separated = false;
+};
+
+// Two cubes, corner first, off centre, both spinning; no gravity, no damping, no friction.
+ElasticRun runCubes(double dt, const Potential& p) {
+  BulletWorld W;
+  const btQuaternion cornerFirst(btVector3(1, -1, 0.3).normalized(), 0.9);
+  btRigidBody* a = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, 0), cornerFirst),
+                            btVector3(0.4, 0, 0), btVector3(0, 3, 1));
+  btRigidBody* b = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0,
+                            pose(btVector3(0.42, 0.05, -0.03), btQuaternion(btVector3(0, 1, 1).normalized(), 0.5)),
+                            btVector3(-0.6, 0, 0), btVector3(2, 0, -4));
+  a->setActivationState(DISABLE_DEACTIVATION);
+  b->setActivationState(DISABLE_DEACTIVATION);
+  auto cw = install(W.world(), elasticDef(p));
+  const btVector3 p0 = W.momentum(), L0 = W.angularMomentum();
+  ElasticRun r;
+  double E0 = -1;
+  const int steps = static_cast<int>(0.5 / dt);
+  for (int i = 0; i < steps; ++i) {
+    W.world().stepSimulation(dt, 0, dt);
+    const EnergyLedger e = cw->ledger();
+    if (E0 < 0) E0 = e.total();
+    r.collided = r.collided || e.contacts > 0;
+    if (r.collided && e.contacts == 0) r.separated = true;
+    const double err = std::abs(e.total() - E0) / E0;
+    r.maxRelError = std::max(r.maxRelError, err);
+    if (r.separated) r.finalRelError = err;
+    r.maxMomentumError = std::max(r.maxMomentumError, (W.momentum() - p0).length() / p0.length());
+    r.maxAngularMomentumError = std::max(r.maxAngularMomentumError, (W.angularMomentum() - L0).length() / L0.length());
+  }
+  return r;
+}
+
+TEST(ElasticClosedSystem, CubesCornerFirstWithSpin) {
+  for (const Potential& p : {linearPotential(1e8), powerPotential(kKn, 2.0)}) {
+    const ElasticRun coarse = runCubes(2e-5, p), fine = runCubes(1e-5, p);
+    ASSERT_TRUE(coarse.collided && coarse.separated) << potentialModelName(p.model);
+    ASSERT_TRUE(fine.collided && fine.separated);
+    // The energy error is the O(dt) oscillation of symplectic Euler: it halves with dt.
+    EXPECT_LT(coarse.maxRelError, 0.02) << potentialModelName(p.model);
+    EXPECT_GT(coarse.maxRelError / fine.maxRelError, 1.5) << coarse.maxRelError << " " << fine.maxRelError;
+    EXPECT_LT(coarse.maxRelError / fine.maxRelError, 2.6);
+    // No drift: after separation the energy is back within the same bound, and smaller.
+    EXPECT_LT(fine.finalRelError, fine.maxRelError + 1e-12);
+    EXPECT_LT(fine.finalRelError, 1e-3);
+    // Momentum to round-off; angular momentum too, since a cube's inertia is isotropic and the
+    // two wrenches share one line of action.
+    EXPECT_LT(fine.maxMomentumError, 1e-12);
+    EXPECT_LT(fine.maxAngularMomentumError, 1e-11);
+    RecordProperty(std::string("energy_error_") + potentialModelName(p.model),
+                   std::to_string(coarse.maxRelError) + " at dt 2e-5, " + std::to_string(fine.maxRelError) +
+                       " at 1e-5");
+  }
+}
+
+TEST(ElasticClosedSystem, RandomHulls) {
+  std::mt19937 rng(5);
+  const auto ptsA = testing::randomHullPoints(rng, 14, Vec3(0.12, 0.1, 0.08));
+  const auto ptsB = testing::randomHullPoints(rng, 20, Vec3(0.1, 0.13, 0.09));
+  double errs[2];
+  for (int run = 0; run < 2; ++run) {
+    const double dt = run == 0 ? 4e-5 : 2e-5;
+    BulletWorld W;
+    auto* ha = new btConvexHullShape();
+    auto* hb = new btConvexHullShape();
+    for (const Vec3& v : ptsA) ha->addPoint(toBullet(v));
+    for (const Vec3& v : ptsB) hb->addPoint(toBullet(v));
+    btRigidBody* a = W.add(ha, 0.8, pose(btVector3(0, 0, 0)), btVector3(0.5, 0.02, 0), btVector3(1, 2, 0));
+    btRigidBody* b = W.add(hb, 1.3, pose(btVector3(0.3, 0.03, 0.02), btQuaternion(0.2, 0.3, 0.1)),
+                           btVector3(-0.3, 0, 0), btVector3(0, -1, 3));
+    a->setActivationState(DISABLE_DEACTIVATION);
+    b->setActivationState(DISABLE_DEACTIVATION);
+    auto cw = install(W.world(), elasticDef());
+    const btVector3 p0 = W.momentum();
+    double E0 = -1, maxErr = 0, maxP = 0;
+    bool hit = false;
+    for (int i = 0; i < static_cast<int>(0.4 / dt); ++i) {
+      W.world().stepSimulation(dt, 0, dt);
+      const EnergyLedger e = cw->ledger();
+      if (E0 < 0) E0 = e.total();
+      hit = hit || e.contacts > 0;
+      maxErr = std::max(maxErr, std::abs(e.total() - E0) / E0);
+      maxP = std::max(maxP, (W.momentum() - p0).length() / p0.length());
+    }
+    ASSERT_TRUE(hit);
+    EXPECT_LT(maxP, 1e-12);
+    errs[run] = maxErr;
+  }
+  EXPECT_LT(errs[0], 0.02);
+  EXPECT_GT(errs[0] / errs[1], 1.5) << errs[0] << " " << errs[1];
+}
+
+// ---------------------------------------------------------------------------------------
+// Substeps: N calls of one step and one call of N substeps give the same trajectory (the
+// force stage neither accumulates nor misses a substep).
+
+TEST(ForceStage, SubstepsGiveTheSameTrajectory) {
+  const double dt = 1.0 / 8192;  // exact in binary, so N dt / dt is exactly N
+  const int N = 4;
+  std::vector<btTransform> out[2];
+  for (int mode = 0; mode < 2; ++mode) {
+    BulletWorld W(btVector3(0, 0, -9.81));
+    W.addPlane(btVector3(0, 0, 1), 0.0);
+    btRigidBody* box = W.addBox(btVector3(kHalf, 0.08, 0.06), 1.0,
+                                pose(btVector3(0, 0, 0.08), btQuaternion(btVector3(1, 1, 0).normalized(), 0.3)),
+                                btVector3(0.1, 0, -0.5), btVector3(1, 0, 0));
+    box->setActivationState(DISABLE_DEACTIVATION);
+    WorldContactDef def = elasticDef();
+    def.restitution = 0.5;
+    def.friction = 0.4;
+    auto cw = install(W.world(), def);
+    for (int k = 0; k < 400; ++k) {
+      if (mode == 0) {
+        for (int i = 0; i < N; ++i) W.world().stepSimulation(dt, 0, dt);
+      } else {
+        W.world().stepSimulation(N * dt, N, dt);
+      }
+      out[mode].push_back(box->getWorldTransform());
+    }
+    EXPECT_EQ(cw->ledger().step, 400 * N);
+  }
+  double maxDiff = 0;
+  for (size_t k = 0; k < out[0].size(); ++k) {
+    maxDiff = std::max(maxDiff, (out[0][k].getOrigin() - out[1][k].getOrigin()).length());
+  }
+  EXPECT_LE(maxDiff, 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------
+// Restitution
+
+// Head-on face impacts without gravity: the measured restitution is the requested one.
+double measuredRestitution(double e, bool onPlane) {
+  BulletWorld W;
+  btRigidBody* target = onPlane ? W.addPlane(btVector3(0, 0, 1), 0.0)
+                                : W.addBox(btVector3(0.15, 0.15, kHalf), 2.0, pose(btVector3(0, 0, -kHalf)));
+  (void)target;
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf + 0.01)),
+                              btVector3(0, 0, -1.0));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  if (!onPlane) target->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = elasticDef();
+  def.restitution = e;
+  auto cw = install(W.world(), def);
+  const double dt = 2e-5;
+  for (int i = 0; i < 5000; ++i) W.world().stepSimulation(dt, 0, dt);
+  const double vIn = 1.0;
+  const double vBox = box->getLinearVelocity().z();
+  const double vTarget = onPlane ? 0.0 : target->getLinearVelocity().z();
+  return (vBox - vTarget) / vIn;
+}
+
+TEST(Restitution, HeadOnImpactReproducesRequestedRestitution) {
+  for (double e : {0.2, 0.35, 0.5, 0.75, 0.9, 1.0}) {
+    const double onPlane = measuredRestitution(e, true);
+    const double onBox = measuredRestitution(e, false);
+    EXPECT_NEAR(onPlane, e, 0.05) << "plane, e = " << e;
+    EXPECT_NEAR(onBox, e, 0.05) << "box, e = " << e;
+  }
+}
+
+// Damping never pulls: a fast separating contact gets no attractive normal force.
+TEST(Restitution, DampingNeverAttracts) {
+  Contact3 c;
+  c.active = c.hasPoint = true;
+  c.normal = Vec3::UnitZ();
+  c.force_on_A = Vec3(0, 0, 10.0);
+  c.point = Vec3::Zero();
+  c.areaVector = 0.04;
+  BodyMotion A, B;
+  A.origin = Vec3(0, 0, 0.1);
+  A.v = Vec3(0, 0, 50.0);  // separating fast
+  A.invMass = 1.0;
+  DissipationParams p;
+  p.zeta = dampingRatioForRestitution(0.2);
+  p.dt = 1e-4;
+  PairState s;
+  const PairWrench w = dissipativeWrench(c, 1e6, A, B, p, s);
+  EXPECT_GE(w.force_on_A.z(), 0.0);
+  EXPECT_NEAR(w.force_on_A.z(), 0.0, 1e-12);  // clamped to exactly zero
+  EXPECT_LE(power(w.damping, c.point, A, B), 0.0);  // it takes energy, never gives
+  // e(ζ) and ζ(e) are inverses, and e = 1 means no damping.
+  for (double e : {0.15, 0.3, 0.6, 0.95}) EXPECT_NEAR(restitutionForDampingRatio(dampingRatioForRestitution(e)), e, 1e-9);
+  EXPECT_EQ(dampingRatioForRestitution(1.0), 0.0);
+}
+
+// e = 1: a box bouncing on a plane under gravity keeps its energy within 1 % for 100 bounces
+// (measured in flight, where the total is kinetic + gravitational exactly). A flat landing
+// is unstable in tilt (the uniform pressure of a face contact has no restoring moment, see
+// contact-model.md §7): round-off tilts grow ~30x per bounce and after about ten bounces the
+// box tumbles onto edges and corners, which the count includes.
+TEST(Restitution, ElasticBoxKeepsItsEnergyOver100Bounces) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf + 0.05)));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  auto cw = install(W.world(), elasticDef());
+  const double dt = 1e-4;
+  double E0 = -1, maxErr = 0, maxTilt = 0;
+  int bounces = 0, prevContacts = 0;
+  for (int i = 0; bounces < 100 && i < 400000; ++i) {
+    W.world().stepSimulation(dt, 0, dt);
+    const EnergyLedger L = cw->ledger();
+    if (E0 < 0) E0 = L.total();
+    if (prevContacts > 0 && L.contacts == 0) {
+      ++bounces;
+      maxErr = std::max(maxErr, std::abs(L.total() - E0) / E0);
+      const btVector3 up = box->getWorldTransform().getBasis().getColumn(2);
+      maxTilt = std::max(maxTilt, std::acos(std::min(1.0, std::abs(up.z()))));
+    }
+    prevContacts = L.contacts;
+  }
+  EXPECT_EQ(bounces, 100);
+  EXPECT_LT(maxErr, 0.01);
+  RecordProperty("energy_error_100_bounces", std::to_string(maxErr));
+  RecordProperty("max_tilt_in_flight", std::to_string(maxTilt));
+}
+
+// e = 0.5: each rebound speed is half the impact speed, and the ledger accounts for what the
+// dashpot took: kinetic + potential + dissipated is back within 0.5 % after each contact
+// (during one it oscillates by O(dt), here under 3 %).
+TEST(Restitution, DampedBoxReboundsAtHalfSpeed) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf + 0.2)));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = elasticDef();
+  def.restitution = 0.5;
+  auto cw = install(W.world(), def);
+  const double dt = 1e-4;
+  double E0 = -1, maxErr = 0, maxFlightErr = 0, prevVz = 0, vIn = 0;
+  std::vector<double> ratios;
+  for (int i = 0; ratios.size() < 3 && i < 200000; ++i) {
+    W.world().stepSimulation(dt, 0, dt);
+    const EnergyLedger L = cw->ledger();
+    if (E0 < 0) E0 = L.total();
+    const double err = std::abs(L.total() - E0) / E0;
+    maxErr = std::max(maxErr, err);
+    if (L.contacts == 0) maxFlightErr = std::max(maxFlightErr, err);
+    const double vz = box->getLinearVelocity().z();
+    if (L.contacts > 0 && vIn == 0) vIn = -prevVz;
+    if (L.contacts == 0 && vIn > 0) {
+      ratios.push_back(vz / vIn);
+      vIn = 0;
+    }
+    prevVz = vz;
+  }
+  ASSERT_EQ(ratios.size(), 3u);
+  // Gravity acts during the ~3 ms contact too: about 1.5 % of the 2 m/s first impact.
+  for (double r : ratios) EXPECT_NEAR(r, 0.5, 0.05);
+  EXPECT_LT(maxFlightErr, 0.005) << "kinetic + potential + dissipated, between contacts";
+  EXPECT_LT(maxErr, 0.03) << "kinetic + potential + dissipated, during contacts";
+  // Three rebounds at e = 0.5 keep (1/4)³ of the energy above rest: most of it was taken.
+  EXPECT_GT(cw->ledger().dissipatedDamping, 0.5 * (E0 - cw->ledger().potentialGravity));
+  RecordProperty("rebound_ratios", std::to_string(ratios[0]) + " " + std::to_string(ratios[1]) + " " +
+                                       std::to_string(ratios[2]));
+  RecordProperty("ledger_error", std::to_string(maxFlightErr) + " between contacts, " + std::to_string(maxErr) +
+                                     " during");
+}
+
+// ---------------------------------------------------------------------------------------
+// Stacking and friction
+
+// A tower of 10 boxes with damping and friction stands for 10 s.
+TEST(Stacking, TenBoxTowerStands) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  std::vector<btRigidBody*> boxes;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> off(-1e-3, 1e-3);
+  for (int i = 0; i < 10; ++i) {
+    const btQuaternion twist(btVector3(0, 0, 1), 0.01 * off(rng) * 1e3);
+    boxes.push_back(W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0,
+                             pose(btVector3(off(rng), off(rng), kHalf + 2 * kHalf * i), twist)));
+    boxes.back()->setActivationState(DISABLE_DEACTIVATION);  // the dynamics, not sleep, must hold it
+  }
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.3;
+  def.friction = 0.5;
+  auto cw = install(W.world(), def);
+  const btVector3 top0 = boxes.back()->getWorldTransform().getOrigin();
+  const double dt = 1e-4;
+  double maxTilt = 0;
+  for (int i = 0; i < 100000; ++i) {
+    W.world().stepSimulation(dt, 0, dt);
+    if (i % 1000 == 0) {
+      for (btRigidBody* b : boxes) {
+        const btVector3 up = b->getWorldTransform().getBasis().getColumn(2);
+        maxTilt = std::max(maxTilt, std::acos(std::min(1.0, up.z())));
+      }
+    }
+  }
+  const btVector3 top = boxes.back()->getWorldTransform().getOrigin();
+  EXPECT_LT(horizontal(top - top0), 0.01 * 2 * kHalf) << "top box drift";
+  EXPECT_NEAR(top.z(), top0.z(), 0.01 * 2 * kHalf);
+  EXPECT_LT(maxTilt, 0.01);
+  EXPECT_LT(cw->ledger().criticalTimeStep, 1.0);
+  RecordProperty("top_drift_m", std::to_string(horizontal(top - top0)));
+  RecordProperty("max_tilt_rad", std::to_string(maxTilt));
+  EXPECT_TRUE(cw->warnings().empty());
+}
+
+// A box on a 30° incline: with μ = 0.3 it slides at g (sin θ - μ cos θ); with μ = 0.7 it stays.
+TEST(Friction, InclineSlidesOrSticks) {
+  const double theta = M_PI / 6;
+  const btVector3 n(-std::sin(theta), 0, std::cos(theta));
+  const btVector3 down(-std::cos(theta), 0, -std::sin(theta));  // along the slope
+  for (double mu : {0.3, 0.7}) {
+    BulletWorld W(btVector3(0, 0, -9.81));
+    W.addPlane(n, 0.0);
+    btRigidBody* box =
+        W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(n * (kHalf - 1e-5), btQuaternion(btVector3(0, 1, 0), -theta)));
+    box->setActivationState(DISABLE_DEACTIVATION);
+    WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+    def.restitution = 0.3;
+    def.friction = mu;
+    auto cw = install(W.world(), def);
+    const double dt = 1e-4;
+    double v1 = 0, s1 = 0;
+    for (int i = 1; i <= 20000; ++i) {
+      W.world().stepSimulation(dt, 0, dt);
+      if (i == 5000) {
+        v1 = box->getLinearVelocity().dot(down);
+        s1 = box->getWorldTransform().getOrigin().dot(down);
+      }
+    }
+    const double v2 = box->getLinearVelocity().dot(down);
+    const double s2 = box->getWorldTransform().getOrigin().dot(down);
+    if (mu == 0.3) {
+      const double a = (v2 - v1) / 1.5;
+      const double expected = 9.81 * (std::sin(theta) - mu * std::cos(theta));
+      EXPECT_NEAR(a, expected, 0.02 * expected);
+      RecordProperty("incline_acceleration", std::to_string(a) + " expected " + std::to_string(expected));
+    } else {
+      EXPECT_LT(std::abs(s2 - s1), 1e-3) << "stuck box drift over 1.5 s";
+      EXPECT_LT(std::abs(v2), 1e-3);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Coexistence, sleeping, compounds, planar bodies
+
+// In one world: a box on a box by volume contact, a sphere on the plane by Bullet's own
+// contact, and a pendulum on a hinge.
+TEST(Coexistence, VolumePairBulletContactAndHinge) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* base = W.addBox(btVector3(0.3, 0.3, kHalf), 0.0, pose(btVector3(0, 0, kHalf)));
+  (void)base;
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0.05, 0, 3 * kHalf + 0.01)));
+  btRigidBody* ball = W.add(new btSphereShape(0.1), 1.0, pose(btVector3(2, 0, 0.3)));
+  btRigidBody* bob = W.addBox(btVector3(0.05, 0.05, 0.05), 1.0, pose(btVector3(-2 + 0.5, 0, 1.0)));
+  bob->setActivationState(DISABLE_DEACTIVATION);
+  btHingeConstraint hinge(*bob, btVector3(-0.5, 0, 0), btVector3(0, 1, 0));
+  W.world().addConstraint(&hinge);
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.3;
+  def.friction = 0.5;
+  auto cw = install(W.world(), def);
+  int maxManifoldsWithPoints = 0;
+  double maxHingeError = 0;
+  for (int i = 0; i < 20000; ++i) {
+    W.world().stepSimulation(1e-4, 0, 1e-4);
+    int withPoints = 0;
+    for (int m = 0; m < W.world().getDispatcher()->getNumManifolds(); ++m)
+      if (W.world().getDispatcher()->getManifoldByIndexInternal(m)->getNumContacts() > 0) ++withPoints;
+    maxManifoldsWithPoints = std::max(maxManifoldsWithPoints, withPoints);
+    const btVector3 pivot = bob->getWorldTransform() * btVector3(-0.5, 0, 0);
+    maxHingeError = std::max(maxHingeError, (pivot - btVector3(-2, 0, 1.0)).length());
+  }
+  // The box rests on the base: by the volume model (no manifold), at its resting height.
+  EXPECT_NEAR(box->getWorldTransform().getOrigin().z(), 3 * kHalf, 1e-4);
+  EXPECT_LT(box->getLinearVelocity().length(), 1e-2);
+  // The ball rests on the plane through Bullet's own manifold, the only one with points.
+  EXPECT_NEAR(ball->getWorldTransform().getOrigin().z(), 0.1, 1e-2);
+  EXPECT_EQ(maxManifoldsWithPoints, 1);
+  // The pendulum swung (it started horizontal) and its hinge held.
+  EXPECT_LT(bob->getWorldTransform().getOrigin().z(), 0.9);
+  EXPECT_LT(maxHingeError, 1e-2);
+  W.world().removeConstraint(&hinge);
+}
+
+// A resting stack falls asleep without any manifold, and wakes when hit.
+TEST(Sleeping, RestingStackSleepsAndWakes) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  std::vector<btRigidBody*> stack;
+  for (int i = 0; i < 3; ++i)
+    stack.push_back(W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf + 2 * kHalf * i))));
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.2;
+  def.friction = 0.5;
+  auto cw = install(W.world(), def);
+  for (int i = 0; i < 40000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  for (btRigidBody* b : stack) EXPECT_EQ(b->getActivationState(), ISLAND_SLEEPING);
+  const btVector3 z0 = stack[0]->getWorldTransform().getOrigin();
+  // A box thrown at the middle one wakes the stack through the volume contact.
+  btRigidBody* shot = W.addBox(btVector3(0.05, 0.05, 0.05), 0.5, pose(btVector3(-0.6, 0, 3 * kHalf)), btVector3(4, 0, 0));
+  (void)shot;
+  for (int i = 0; i < 3000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  for (btRigidBody* b : stack) EXPECT_NE(b->getActivationState(), ISLAND_SLEEPING);
+  // The middle box was pushed along x; the bottom one still stands on the plane.
+  EXPECT_GT(stack[1]->getWorldTransform().getOrigin().x(), 0.005);
+  EXPECT_NEAR(stack[0]->getWorldTransform().getOrigin().z(), z0.z(), 5e-3);
+}
+
+// A compound of two boxes (an L) lands on a plane and rests; its children reach the volume
+// algorithm through Bullet's compound algorithm.
+TEST(Compound, LShapeLandsAndRests) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  auto* L = new btCompoundShape();
+  auto* leg1 = new btBoxShape(btVector3(0.2, 0.05, 0.05));
+  auto* leg2 = new btBoxShape(btVector3(0.05, 0.05, 0.15));
+  L->addChildShape(pose(btVector3(0, 0, 0)), leg1);
+  L->addChildShape(pose(btVector3(-0.15, 0, 0.2)), leg2);
+  btRigidBody* body = W.add(L, 2.0, pose(btVector3(0, 0, 0.2), btQuaternion(btVector3(1, 0, 0), 0.1)));
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.2;
+  def.friction = 0.6;
+  auto cw = install(W.world(), def);
+  int maxContacts = 0;
+  for (int i = 0; i < 30000; ++i) {
+    W.world().stepSimulation(1e-4, 0, 1e-4);
+    maxContacts = std::max(maxContacts, cw->ledger().contacts);
+  }
+  EXPECT_GE(maxContacts, 1);
+  EXPECT_LT(body->getLinearVelocity().length(), 1e-2);
+  EXPECT_LT(body->getAngularVelocity().length(), 5e-2);
+  // It rests on the long leg: the compound's origin sits at the leg's half height.
+  EXPECT_NEAR(body->getWorldTransform().getOrigin().z(), 0.05, 2e-3);
+  delete leg1;
+  delete leg2;
+}
+
+// Planar bodies (2D model): a square dropped on a static square bounces elastically and
+// keeps its energy; motion stays in the plane.
+TEST(Planar, SquareOnSquareConservesEnergy) {
+  BulletWorld W(btVector3(0, -9.81, 0));
+  btRigidBody* floor = W.add(new btBox2dShape(btVector3(1.0, 0.1, 0.1)), 0.0, pose(btVector3(0, -0.1, 0)));
+  (void)floor;
+  btRigidBody* sq = W.add(new btBox2dShape(btVector3(kHalf, kHalf, kHalf)), 1.0,
+                          pose(btVector3(0, 0.3, 0), btQuaternion(btVector3(0, 0, 1), 0.4)), btVector3(0, 0, 0),
+                          btVector3(0, 0, 2));
+  sq->setLinearFactor(btVector3(1, 1, 0));
+  sq->setAngularFactor(btVector3(0, 0, 1));
+  sq->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = elasticDef(powerPotential(1e8, 2.0));  // area potential: kn per m²
+  auto cw = install(W.world(), def);
+  double E0 = -1, maxErr = 0;
+  int contacts = 0;
+  for (int i = 0; i < 20000; ++i) {
+    W.world().stepSimulation(5e-5, 0, 5e-5);
+    const EnergyLedger L = cw->ledger();
+    if (E0 < 0) E0 = L.total();
+    contacts += L.contacts;
+    maxErr = std::max(maxErr, std::abs(L.total() - E0) / E0);
+  }
+  EXPECT_GT(contacts, 0);
+  EXPECT_LT(maxErr, 0.01);
+  EXPECT_EQ(sq->getWorldTransform().getOrigin().z(), 0.0);
+}
+
+// ---------------------------------------------------------------------------------------
+// Install, uninstall, selection, bad input
+
+TEST(Install, UninstallRestoresBulletContacts) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf)));
+  btConstraintSolver* original = W.world().getConstraintSolver();
+  auto points = [&] {
+    int n = 0;
+    for (int m = 0; m < W.world().getDispatcher()->getNumManifolds(); ++m)
+      n += W.world().getDispatcher()->getManifoldByIndexInternal(m)->getNumContacts();
+    return n;
+  };
+  for (int i = 0; i < 10; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
+  EXPECT_GT(points(), 0);  // Bullet's own contact
+  {
+    auto cw = install(W.world(), elasticDef());
+    EXPECT_NE(W.world().getConstraintSolver(), original);
+    for (int i = 0; i < 10; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+    EXPECT_EQ(points(), 0);  // no manifold points: the volume model carries the box
+    EXPECT_EQ(cw->ledger().contacts, 1);
+    EXPECT_LE(cw->pairStateBytes(), 1024u);
+  }
+  EXPECT_EQ(W.world().getConstraintSolver(), original);
+  for (int i = 0; i < 10; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
+  EXPECT_GT(points(), 0);
+  EXPECT_NEAR(box->getWorldTransform().getOrigin().z(), kHalf, 1e-2);
+}
+
+TEST(Install, SelectionByFlagAndFilter) {
+  for (PairSelection sel : {PairSelection::Flagged, PairSelection::Filter}) {
+    BulletWorld W(btVector3(0, 0, -9.81));
+    btRigidBody* plane = W.addPlane(btVector3(0, 0, 1), 0.0);
+    btRigidBody* a = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf)));
+    btRigidBody* b = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(1, 0, kHalf)));
+    WorldContactDef def = elasticDef();
+    def.selection = sel;
+    def.filter = [a](const btCollisionObject* x, const btCollisionObject* y) { return x == a || y == a; };
+    auto cw = install(W.world(), def);
+    if (sel == PairSelection::Flagged) {
+      cw->setVolumeContact(plane, true);
+      cw->setVolumeContact(a, true);
+    }
+    for (int i = 0; i < 20; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+    // a-plane by volume contact, b-plane by Bullet's manifold.
+    EXPECT_EQ(cw->ledger().contacts, 1);
+    int points = 0;
+    for (int m = 0; m < W.world().getDispatcher()->getNumManifolds(); ++m) {
+      const btPersistentManifold* pm = W.world().getDispatcher()->getManifoldByIndexInternal(m);
+      if (pm->getNumContacts() > 0) {
+        EXPECT_TRUE(pm->getBody0() == b || pm->getBody1() == b);
+        ++points;
+      }
+    }
+    EXPECT_GT(points, 0);
+  }
+}
+
+TEST(Install, BadDefinitionsAreRefusedByName) {
+  auto refusal = [](const WorldContactDef& d) {
+    BulletWorld W;
+    try {
+      install(W.world(), d);
+    } catch (const InvalidInput& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  WorldContactDef d = defaultWorldContactDef();
+  EXPECT_EQ(refusal(d), "accepted");
+  d.potential.kn = -1;
+  EXPECT_NE(refusal(d).find("def.potential.kn"), std::string::npos);
+  d = defaultWorldContactDef();
+  d.restitution = 1.5;
+  EXPECT_NE(refusal(d).find("def.restitution"), std::string::npos);
+  d.restitution = NAN;
+  EXPECT_NE(refusal(d).find("def.restitution"), std::string::npos);
+  d = defaultWorldContactDef();
+  d.friction = -0.1;
+  EXPECT_NE(refusal(d).find("def.friction"), std::string::npos);
+  d = defaultWorldContactDef();
+  d.selection = PairSelection::Filter;
+  EXPECT_NE(refusal(d).find("def.filter"), std::string::npos);
+  d = defaultWorldContactDef();
+  d.method = ContactMethod::Penetration;
+  d.penetrationExponent = 0.5;
+  EXPECT_NE(refusal(d).find("def.penetrationExponent"), std::string::npos);
+  // A degenerate hull in the world is refused at install, naming the object.
+  BulletWorld W;
+  auto* flat = new btConvexHullShape();
+  for (const btVector3& p : {btVector3(0, 0, 0), btVector3(1, 0, 0), btVector3(0, 1, 0), btVector3(1, 1, 0)})
+    flat->addPoint(p);
+  W.add(flat, 1.0, pose(btVector3(0, 0, 0)));
+  try {
+    install(W.world(), defaultWorldContactDef());
+    ADD_FAILURE() << "a flat hull was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("collision object 0"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no volume"), std::string::npos) << e.what();
+  }
+  // Bad materials.
+  BulletWorld W2;
+  auto cw = install(W2.world(), defaultWorldContactDef());
+  EXPECT_THROW(cw->setMaterial(nullptr, Material{0.5, 2.0}), InvalidInput);
+}
+
+// A shape added after install that cannot be built is skipped with a warning, not thrown
+// mid-step, and the step stays finite.
+TEST(Install, BadShapeMidRunWarnsAndSkips) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  auto cw = install(W.world(), elasticDef());
+  auto* flat = new btConvexHullShape();
+  for (const btVector3& p : {btVector3(0, 0, 0), btVector3(0.1, 0, 0), btVector3(0, 0.1, 0), btVector3(0.1, 0.1, 0)})
+    flat->addPoint(p);
+  btRigidBody* b = W.add(flat, 1.0, pose(btVector3(0, 0, 0.05)));
+  for (int i = 0; i < 100; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
+  ASSERT_EQ(cw->warnings().size(), 1u);
+  EXPECT_NE(cw->warnings()[0].find("no volume"), std::string::npos);
+  EXPECT_TRUE(std::isfinite(b->getWorldTransform().getOrigin().z()));
+}
+
+}  // namespace
+}  // namespace bullet_ext
