@@ -506,6 +506,35 @@ TEST(Planar, SquareOnSquareConservesEnergy) {
 }
 
 // ---------------------------------------------------------------------------------------
+// The penetration baseline through the same force stage
+
+// F = kn d at Bullet's contact points: a box lands on a plane and rests at the depth where its
+// N manifold points carry its weight, N kn d = m g (the point count sets the stiffness: the
+// heuristic the volume model replaces), with no manifold points for the solver.
+TEST(PenetrationMethod, BoxRestsAtItsStaticDepth) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0.02, 0, kHalf + 0.01)));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = defaultWorldContactDef();
+  def.method = ContactMethod::Penetration;
+  def.penetrationKn = 1e6;
+  def.restitution = 0.3;
+  def.friction = 0.5;
+  auto cw = install(W.world(), def);
+  for (int i = 0; i < 20000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_EQ(cw->ledger().contacts, 1);
+  EXPECT_GE(cw->contacts().size(), 3u);  // the manifold's points
+  const double depth = kHalf - box->getWorldTransform().getOrigin().z();
+  const double N = static_cast<double>(cw->contacts().size());
+  EXPECT_NEAR(depth, 9.81 / (N * 1e6), 0.05 * 9.81 / (N * 1e6));
+  EXPECT_LT(box->getLinearVelocity().length(), 1e-3);
+  EXPECT_GT(cw->ledger().dissipated, 0.0);
+  for (int m = 0; m < W.world().getDispatcher()->getNumManifolds(); ++m)
+    EXPECT_EQ(W.world().getDispatcher()->getManifoldByIndexInternal(m)->getNumContacts(), 0);
+}
+
+// ---------------------------------------------------------------------------------------
 // Install, uninstall, selection, bad input
 
 TEST(Install, UninstallRestoresBulletContacts) {

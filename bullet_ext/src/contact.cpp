@@ -48,7 +48,8 @@ Contact3 contactFromOverlap(const Overlap3& o, const Pose3& X_WA, const Vec3& p_
   if (F2 > 0) {
     c.normal = c.force_on_A / std::sqrt(F2);
     if (def.computeContactPoint) {
-      const Vec3 base = X_WA.p + c.force_on_A.cross(c.torque_on_A) / F2;
+      // (F × T)/|F|² written as (n × T)/|F|, which does not overflow for large bodies.
+      const Vec3 base = X_WA.p + c.normal.cross(c.torque_on_A) / std::sqrt(F2);
       c.point = base + c.normal * c.normal.dot(c.centroid - base);
       c.hasPoint = true;
     }
@@ -86,8 +87,7 @@ Contact2 contactFromOverlap(const Overlap2& o, const Pose2& X_WA, const Vec2& p_
       if (o.chainsB == 1) {
         c.point = X_WA * (0.5 * (o.g_A + o.h_A));
       } else {
-        const Vec2 base =
-            X_WA.p + c.torque_on_A * Vec2(c.force_on_A.y(), -c.force_on_A.x()) / F2;
+        const Vec2 base = X_WA.p + c.torque_on_A * Vec2(c.normal.y(), -c.normal.x()) / std::sqrt(F2);
         c.point = base + c.normal * c.normal.dot(c.centroid - base);
       }
       c.hasPoint = true;

@@ -20,12 +20,31 @@ std::string fmt(const Vec3& v) {
   return s.str();
 }
 
+// Coordinates beyond this range would overflow volumes (size³) and their products.
+constexpr double kMaxCoordinate = 1e50;
+constexpr double kMinExtent = 1e-50;
+
 void requireFinite(const std::vector<Vec3>& points, const std::string& what) {
   for (size_t i = 0; i < points.size(); ++i) {
     if (!points[i].allFinite()) {
       throw InvalidInput(what + ": vertex " + std::to_string(i) + " is not finite: " +
                          fmt(points[i]));
     }
+    if (points[i].cwiseAbs().maxCoeff() > kMaxCoordinate) {
+      throw InvalidInput(what + ": vertex " + std::to_string(i) + " lies outside the supported range (|x| <= 1e50): " +
+                         fmt(points[i]));
+    }
+  }
+  Vec3 lo = points.empty() ? Vec3::Zero() : points[0], hi = lo;
+  for (const Vec3& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double extent = (hi - lo).norm();
+  if (points.size() >= 2 && extent > 0 && extent < kMinExtent) {
+    std::ostringstream s;
+    s << what << ": the shape's extent " << extent << " is below the supported range (1e-50)";
+    throw InvalidInput(s.str());
   }
 }
 
@@ -184,8 +203,8 @@ ConvexPolyhedron makePolyhedronFromFaces(const std::vector<Vec3>& vertices,
 }
 
 ConvexPolyhedron makeBox(const Vec3& h, const std::string& what) {
-  if (!h.allFinite() || !(h.minCoeff() > 0)) {
-    throw InvalidInput(what + ": half extents must be positive and finite, got " + fmt(h));
+  if (!h.allFinite() || !(h.minCoeff() > 0) || h.maxCoeff() > kMaxCoordinate || h.minCoeff() < kMinExtent) {
+    throw InvalidInput(what + ": half extents must be positive and finite, within [1e-50, 1e50], got " + fmt(h));
   }
   std::vector<Vec3> v;
   for (int i = 0; i < 8; ++i) {

@@ -1,6 +1,8 @@
 #include "volume_algorithm.h"
 
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btConvexConvexAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btConvexPlaneCollisionAlgorithm.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
 #include <BulletCollision/CollisionShapes/btCollisionShape.h>
 
@@ -20,11 +22,17 @@ VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstru
     const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
     m_slot->manifold = std::make_unique<btPersistentManifold>(
         a->getCollisionObject(), b->getCollisionObject(), 0, btScalar(0.02), btScalar(0.02));
+    // Constructed here rather than through the default create functions, some of which
+    // ignore the construction info's manifold and would hand the solver one of their own.
     btCollisionAlgorithmConstructionInfo inner(ci.m_dispatcher1, 0);
-    inner.m_manifold = m_slot->manifold.get();
-    m_inner = world->defaultCreateFunc(a->getCollisionShape()->getShapeType(),
-                                       b->getCollisionShape()->getShapeType())
-                  ->CreateCollisionAlgorithm(inner, a, b);
+    btPersistentManifold* mf = m_slot->manifold.get();
+    if (b->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) {
+      void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(btConvexPlaneCollisionAlgorithm));
+      m_inner = new (mem) btConvexPlaneCollisionAlgorithm(mf, inner, a, b, false, 3, 3);
+    } else {
+      void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(btConvexConvexAlgorithm));
+      m_inner = new (mem) btConvexConvexAlgorithm(mf, inner, a, b, world->penetrationSolver(), 0, 3);
+    }
   }
 }
 
@@ -52,6 +60,7 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
     btManifoldResult result(a, b);
     result.setPersistentManifold(m_slot->manifold.get());
     m_inner->processCollision(a, b, info, &result);
+    result.refreshContactPoints();
     if (m_slot->manifold->getNumContacts() == 0) {
       m_world->release(m_slot);
       return;

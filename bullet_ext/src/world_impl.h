@@ -6,6 +6,7 @@
 
 #include <BulletCollision/BroadphaseCollision/btCollisionAlgorithm.h>
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
 #include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
 #include <LinearMath/btTransform.h>
@@ -104,6 +105,7 @@ class ContactWorldImpl : public ContactWorld {
   void record(const PairRecord& r);
   void release(PairSlot* slot);  // the pair separated: its springs let go
   long step() const { return m_ledger.step; }
+  btConvexPenetrationDepthSolver* penetrationSolver() { return &m_epa; }
 
   // For the force stage.
   void computeAndApply();
@@ -120,6 +122,7 @@ class ContactWorldImpl : public ContactWorld {
   WorldContactDef m_def;
   double m_zeta = 0.0;
   ContactDef m_contactDef;
+  btGjkEpaPenetrationDepthSolver m_epa;
 
   std::unordered_map<const btCollisionShape*, ShapeEntry> m_shapes;
   std::unordered_map<const btCollisionObject*, Material> m_materials;

@@ -6,7 +6,8 @@
 // from outside.
 //
 // Preconditions of the builders (each violation throws InvalidInput naming the input):
-//   1. every coordinate is finite;
+//   1. every coordinate is finite, |x| ≤ 1e50, and the extent is at least 1e-50 (volumes are
+//      cubes of sizes; the tests cover sizes 1e-3 to 1e3 and positions up to 1e4);
 //   2. the points span a volume: at least 4 points, not all coplanar (relative
 //      tolerance 1e-9 of the size);
 //   3. the hull has at most kMaxPolyhedronVertices vertices, kMaxPolyhedronFaces faces
