@@ -19,6 +19,7 @@ bullet_ext_test(test_contact)
 bullet_ext_test(test_shapes)
 bullet_ext_test(test_allocation)
 bullet_ext_test(test_world)
+bullet_ext_test(test_world_allocation)
 
 # Independent geometry oracle: qhull's halfspace intersection.
 find_package(Qhull REQUIRED)

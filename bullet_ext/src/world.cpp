@@ -69,12 +69,14 @@ ShapeEntry buildShape(const btCollisionShape* s) {
       break;
     case CONVEX_HULL_SHAPE_PROXYTYPE:
       e.polyhedron = makePolyhedron(*static_cast<const btConvexHullShape*>(s));
+      e.skin = s->getMargin();
       break;
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
       const auto* c = static_cast<const btConvexPointCloudShape*>(s);
       std::vector<Vec3> pts;
       for (int i = 0; i < c->getNumPoints(); ++i) pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.scaling));
       e.polyhedron = makeConvexHull(pts, "btConvexPointCloudShape");
+      e.skin = s->getMargin();
       break;
     }
     case STATIC_PLANE_PROXYTYPE: {
@@ -109,6 +111,7 @@ ShapeEntry buildShape(const btCollisionShape* s) {
       }
       e.kind = ShapeEntry::Kind::Polygon;
       e.polygon = makePolygon(hull2d(pts), "btConvex2dShape");
+      if (child->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE) e.skin = child->getMargin();
       break;
     }
     default:
@@ -438,12 +441,17 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
   const bool aIsBody0 = m.getBody0() == r.bodyA;
   const double invMassSum = mA.invMass + mB.invMass;
-  const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
   const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
+  // The points share the pair's mass: each dashpot is sized for m_eff / N, so that N of them
+  // in parallel damp the pair as one contact of N times the stiffness would.
+  const double skin = r.shapeA->skin + r.shapeB->skin;
+  int penetrating = 0;
+  for (int i = 0; i < m.getNumContacts(); ++i) penetrating += m.getContactPoint(i).getDistance() + skin < 0 ? 1 : 0;
+  const double mEff = invMassSum > 0 && penetrating > 0 ? 1.0 / (invMassSum * penetrating) : 0.0;
   bool any = false;
   for (int i = 0; i < m.getNumContacts(); ++i) {
     const btManifoldPoint& pt = m.getContactPoint(i);
-    const double d = -pt.getDistance();
+    const double d = -(pt.getDistance() + skin);
     if (!(d > 0)) continue;
     any = true;
     // normalWorldOnB points from B to body0: it pushes body0 out.

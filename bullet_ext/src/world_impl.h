@@ -31,6 +31,9 @@ struct ShapeEntry {
   ConvexPolygon polygon;
   Plane3 plane;               // body frame, solid side n·x ≤ d
   btVector3 scaling{1, 1, 1}; // the local scaling it was built with
+  // Bullet's detectors inflate hulls by their margin; the margin rule says it does not count,
+  // so the penetration method takes it off the depths Bullet reports.
+  double skin = 0.0;
 };
 
 // Everything a pair keeps between steps: the friction springs, the resolved material and,
