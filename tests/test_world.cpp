@@ -343,6 +343,45 @@ TEST(Stacking, TenBoxTowerStands) {
   EXPECT_TRUE(cw->warnings().empty());
 }
 
+// Twist: a tower whose boxes start turned ±0.01 rad about z. With damping and friction only at
+// a point (patchDamping off) nothing resists twisting, and the boxes keep turning (the
+// model's twist cusp feeds it, contact-model.md §7); over the patch the twisting spring holds
+// each box where it stands and the tower comes to rest.
+TEST(Stacking, PatchFrictionHoldsTwist) {
+  double endSpin[2], yawChange[2];
+  for (int patch = 0; patch < 2; ++patch) {
+    BulletWorld W(btVector3(0, 0, -9.81));
+    W.addPlane(btVector3(0, 0, 1), 0.0);
+    std::vector<btRigidBody*> boxes;
+    for (int k = 0; k < 10; ++k) {
+      boxes.push_back(W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0,
+                               pose(btVector3(0.001 * (k % 3), 0, kHalf + 2 * kHalf * k),
+                                    btQuaternion(btVector3(0, 0, 1), 0.02 * (k % 2)))));
+      boxes.back()->setActivationState(DISABLE_DEACTIVATION);
+    }
+    WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+    def.restitution = 0.3;
+    def.friction = 0.5;
+    def.patchDamping = patch == 1;
+    auto cw = install(W.world(), def);
+    double spin = 0;
+    for (int i = 0; i < 50000; ++i) {
+      W.world().stepSimulation(1e-4, 0, 1e-4);
+      if (i >= 45000)
+        for (btRigidBody* b : boxes) spin = std::max(spin, static_cast<double>(b->getAngularVelocity().length()));
+    }
+    const btMatrix3x3& R = boxes.back()->getWorldTransform().getBasis();
+    endSpin[patch] = spin;
+    yawChange[patch] = std::abs(std::atan2(R[1][0], R[0][0]) - 0.02);
+  }
+  EXPECT_LT(endSpin[1], 1e-3);
+  EXPECT_LT(yawChange[1], 1e-3);
+  EXPECT_GT(endSpin[0], 10 * endSpin[1]) << "point friction should not hold the twist";
+  EXPECT_GT(yawChange[0], 10 * yawChange[1]);
+  RecordProperty("spin_point_vs_patch", std::to_string(endSpin[0]) + " " + std::to_string(endSpin[1]));
+  RecordProperty("top_yaw_change_point_vs_patch", std::to_string(yawChange[0]) + " " + std::to_string(yawChange[1]));
+}
+
 // A box on a 30° incline: with μ = 0.3 it slides at g (sin θ - μ cos θ); with μ = 0.7 it stays.
 TEST(Friction, InclineSlidesOrSticks) {
   const double theta = M_PI / 6;
