@@ -1,1 +1,2 @@
 add_subdirectory(contact_probe)
+add_subdirectory(demo_contact_stiffness)
