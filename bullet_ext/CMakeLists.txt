@@ -17,7 +17,7 @@ target_include_directories(bullet_ext PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_definitions(bullet_ext PUBLIC BT_USE_DOUBLE_PRECISION)
-target_include_directories(bullet_ext PUBLIC ${BULLET_INCLUDE_DIRS})
+target_include_directories(bullet_ext SYSTEM PUBLIC ${BULLET_INCLUDE_DIRS})
 target_link_libraries(bullet_ext PUBLIC Eigen3::Eigen ${BULLET_LINK_LIBRARIES}
                       PRIVATE $<BUILD_INTERFACE:bullet_ext_warnings>)
 set_target_properties(bullet_ext PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME bullet_ext)

@@ -13,6 +13,7 @@
 #include <BulletDynamics/Dynamics/btRigidBody.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -508,6 +509,7 @@ void ContactWorldImpl::accumulateLedger() {
 }
 
 void ContactWorldImpl::computeAndApply() {
+  const auto start = std::chrono::steady_clock::now();
   // The ledger describes the start of this step: dissipation through the last step.
   m_ledger.dissipatedDamping = m_dissipatedDamping;
   m_ledger.dissipatedFriction = m_dissipatedFriction;
@@ -535,6 +537,7 @@ void ContactWorldImpl::computeAndApply() {
     a.body->applyCentralForce(toBullet(a.F));
     a.body->applyTorque(toBullet(a.T));
   }
+  m_ledger.stageSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 void ContactWorldImpl::restore() {

@@ -28,3 +28,9 @@ if(BULLET_EXT_BENCH_FCL AND fcl_FOUND)
   target_compile_definitions(bench_contact PRIVATE BULLET_EXT_BENCH_FCL=1)
   message(STATUS "bench_contact: FCL ${fcl_VERSION} found, BM_FCL/* enabled")
 endif()
+
+# bench_world: a 1000-box pile per step, volume and penetration methods against Bullet.
+#   build-bench/tests/benchmarks/bench_world --benchmark_counters_tabular=true
+add_executable(bench_world bench_world.cpp)
+target_link_libraries(bench_world PRIVATE bullet_ext::bullet_ext benchmark::benchmark bullet_ext_warnings)
+target_include_directories(bench_world SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})

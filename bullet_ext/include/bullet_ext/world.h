@@ -109,6 +109,7 @@ struct EnergyLedger {
   double criticalTimeStep = 0.0;     // 2 / sqrt(maxStiffnessPerMass); 0 when no contact
   int containedPairs = 0;          // one body wholly inside another: no restoring force
   long step = 0;                   // steps (substeps) taken since install
+  double stageSeconds = 0.0;       // wall time of the last force stage (all overlap kernels)
 };
 
 // One active contact of the last step, for inspection.

@@ -1,0 +1,111 @@
+// A 1000-box pile settling in a bin, one world step per iteration, for each method at equal
+// dt, plus Bullet at the step size it is usually run with. Counters: the force stage's share of
+// the step (it runs every overlap kernel), contacts, and the critical time step the volume
+// model reports.
+#include <bullet_ext/world.h>
+
+#include <benchmark/benchmark.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <memory>
+#include <random>
+#include <vector>
+
+namespace {
+
+using namespace bullet_ext;
+
+struct Pile {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
+  btBoxShape box{btVector3(0.1, 0.1, 0.1)};
+  btStaticPlaneShape floor{btVector3(0, 0, 1), 0.0};
+  btBoxShape wallX{btVector3(0.1, 1.5, 2.0)};
+  btBoxShape wallY{btVector3(1.5, 0.1, 2.0)};
+  std::vector<std::unique_ptr<btDefaultMotionState>> states;
+  std::vector<std::unique_ptr<btRigidBody>> bodies;
+  std::unique_ptr<ContactWorld> contact;
+  double dt;
+
+  btRigidBody* add(btCollisionShape* s, double mass, const btVector3& p) {
+    btVector3 inertia(0, 0, 0);
+    if (mass > 0) s->calculateLocalInertia(mass, inertia);
+    states.push_back(std::make_unique<btDefaultMotionState>(btTransform(btQuaternion::getIdentity(), p)));
+    bodies.push_back(std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(mass, states.back().get(), s, inertia)));
+    world.addRigidBody(bodies.back().get());
+    return bodies.back().get();
+  }
+
+  Pile(ContactMethod* method, double step) : dt(step) {
+    world.setGravity(btVector3(0, 0, -9.81));
+    add(&floor, 0, btVector3(0, 0, 0));
+    const double half = 1.0 + 0.2;  // inner half width of the bin
+    add(&wallX, 0, btVector3(-half - 0.1, 0, 2.0));
+    add(&wallX, 0, btVector3(half + 0.1, 0, 2.0));
+    add(&wallY, 0, btVector3(0, -half - 0.1, 2.0));
+    add(&wallY, 0, btVector3(0, half + 0.1, 2.0));
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j < 10; ++j)
+        for (int k = 0; k < 10; ++k)
+          add(&box, 1.0, btVector3(-0.99 + 0.22 * i + jitter(rng), -0.99 + 0.22 * j + jitter(rng), 0.101 + 0.202 * k));
+    for (auto& b : bodies) b->setFriction(0.5), b->setRestitution(0.3);
+    if (method) {
+      WorldContactDef def = defaultWorldContactDef();
+      def.method = *method;
+      def.potential = powerPotential(6.1e9, 2.0);
+      def.penetrationKn = 1e7;
+      def.restitution = 0.3;
+      def.friction = 0.5;
+      contact = install(world, def);
+    }
+    // Settle into contact before timing.
+    for (int i = 0; i < static_cast<int>(0.05 / dt); ++i) world.stepSimulation(dt, 0, dt);
+  }
+};
+
+void run(benchmark::State& state, ContactMethod* method, double dt) {
+  Pile pile(method, dt);
+  double stage = 0;
+  long contacts = 0, steps = 0;
+  double critical = 1e300;
+  for (auto _ : state) {
+    pile.world.stepSimulation(dt, 0, dt);
+    if (pile.contact) {
+      const EnergyLedger L = pile.contact->ledger();
+      stage += L.stageSeconds;
+      contacts += L.contacts;
+      if (L.criticalTimeStep > 0) critical = std::min(critical, L.criticalTimeStep);
+    } else {
+      contacts += pile.dispatcher.getNumManifolds();
+    }
+    ++steps;
+  }
+  state.counters["dt"] = dt;
+  state.counters["contacts"] = static_cast<double>(contacts) / static_cast<double>(steps);
+  if (pile.contact) {
+    state.counters["stage_seconds_per_step"] = stage / static_cast<double>(steps);
+    if (critical < 1e300) state.counters["critical_dt"] = critical;
+  }
+}
+
+ContactMethod kVolume = ContactMethod::Volume;
+ContactMethod kPenetration = ContactMethod::Penetration;
+
+void BM_Pile1000_volume(benchmark::State& s) { run(s, &kVolume, 1e-4); }
+void BM_Pile1000_penetration(benchmark::State& s) { run(s, &kPenetration, 1e-4); }
+void BM_Pile1000_bullet(benchmark::State& s) { run(s, nullptr, 1e-4); }
+void BM_Pile1000_bullet_dt240(benchmark::State& s) { run(s, nullptr, 1.0 / 240); }
+
+BENCHMARK(BM_Pile1000_volume)->Name("BM_Pile1000/volume")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Pile1000_penetration)->Name("BM_Pile1000/penetration")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Pile1000_bullet)->Name("BM_Pile1000/bullet")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Pile1000_bullet_dt240)->Name("BM_Pile1000/bullet_dt240")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
