@@ -20,6 +20,11 @@ target_compile_definitions(bullet_ext PUBLIC BT_USE_DOUBLE_PRECISION)
 target_include_directories(bullet_ext SYSTEM PUBLIC ${BULLET_INCLUDE_DIRS})
 target_link_libraries(bullet_ext PUBLIC Eigen3::Eigen ${BULLET_LINK_LIBRARIES}
                       PRIVATE $<BUILD_INTERFACE:bullet_ext_warnings>)
+# The force stage computes the pairs' overlaps in parallel with OpenMP when it is available.
+find_package(OpenMP)
+if(BULLET_EXT_OPENMP AND OpenMP_CXX_FOUND)
+  target_link_libraries(bullet_ext PRIVATE OpenMP::OpenMP_CXX)
+endif()
 set_target_properties(bullet_ext PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME bullet_ext)
 
 # Install rules and an exported package, for find_package(bullet_ext).

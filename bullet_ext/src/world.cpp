@@ -194,6 +194,8 @@ ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldCo
   m_accum.reserve(1024);
   m_reports.reserve(1024);
   m_taken.reserve(1024);
+  m_contacts.reserve(1024);
+  m_minVolumes.reserve(1024);
 }
 
 ContactWorldImpl::~ContactWorldImpl() = default;
@@ -355,21 +357,17 @@ void ContactWorldImpl::addWrench(btCollisionObject* o, const Vec3& F, const Vec3
   m_accum[slot].T += T;
 }
 
-void ContactWorldImpl::pairVolume(const PairRecord& r) {
-  PairSlot& slot = *r.slot;
+// The conservative contact of one recorded pair, torque about body A's centre. Pure: it
+// reads the record and the shapes only, so the stage may run many at once.
+void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const {
   const ShapeEntry& A = *r.shapeA;
   const ShapeEntry& B = *r.shapeB;
   const Pose3 X_WA = toPose(r.X_WA);
   const Pose3 X_WB = toPose(r.X_WB);
-  const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
-  const Vec3 oB = toEigen(r.bodyB->getWorldTransform().getOrigin());
-
-  // The conservative contact, torques about the shapes' frames.
-  Contact3 c;
-  double minVolume = 0.0;
   if (A.kind == ShapeEntry::Kind::Polygon) {
     const Pose2 P_WA = planarPose(r.X_WA), P_WB = planarPose(r.X_WB);
     const Contact2 c2 = computeContact2(A.polygon, P_WA, B.polygon, P_WB, m_contactDef);
+    c = Contact3();
     c.active = c2.active;
     c.contained = c2.contained;
     c.hasPoint = c2.hasPoint;
@@ -392,12 +390,19 @@ void ContactWorldImpl::pairVolume(const PairRecord& r) {
     c = computeContact3(A.polyhedron, X_WA, B.polyhedron, X_WB, m_contactDef);
     minVolume = std::min(A.polyhedron.volume, B.polyhedron.volume);
   }
+  // Torques about the bodies' centres (compound children sit away from them).
+  const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
+  if (c.active) c.torque_on_A += (X_WA.p - oA).cross(c.force_on_A);
+}
+
+void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double minVolume) {
+  PairSlot& slot = *r.slot;
   if (!c.active) {
     release(&slot);
     return;
   }
-  // Torques about the bodies' centres (compound children sit away from them).
-  c.torque_on_A += (X_WA.p - oA).cross(c.force_on_A);
+  const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
+  const Vec3 oB = toEigen(r.bodyB->getWorldTransform().getOrigin());
 
   // Damping and friction.
   resolveMaterial(r);
@@ -522,12 +527,23 @@ void ContactWorldImpl::computeAndApply() {
   m_reports.clear();
   m_accum.clear();
   m_taken.clear();
-  for (const PairRecord& r : m_records) {
+  // The overlaps first, in parallel when there are enough of them; then, in record order,
+  // everything that touches shared state (deterministic whatever the thread count).
+  const int n = static_cast<int>(m_records.size());
+  m_contacts.resize(m_records.size());
+  m_minVolumes.resize(m_records.size());
+#pragma omp parallel for schedule(dynamic, 8) if (n >= 64)
+  for (int i = 0; i < n; ++i) {
+    const PairRecord& r = m_records[i];
+    if (r.slot && !r.penetration) conservativeContact(r, m_contacts[i], m_minVolumes[i]);
+  }
+  for (int i = 0; i < n; ++i) {
+    const PairRecord& r = m_records[i];
     if (!r.slot) continue;
     if (r.penetration) {
       pairPenetration(r);
     } else {
-      pairVolume(r);
+      pairVolume(r, m_contacts[i], m_minVolumes[i]);
     }
   }
   m_ledger.criticalTimeStep = m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;

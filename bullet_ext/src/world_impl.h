@@ -116,7 +116,8 @@ class ContactWorldImpl : public ContactWorld {
 
  private:
   void resolveMaterial(const PairRecord& r);
-  void pairVolume(const PairRecord& r);
+  void conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const;
+  void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
   void pairPenetration(const PairRecord& r);
   void addWrench(btCollisionObject* body, const Vec3& F, const Vec3& T_aboutOrigin);
   void accumulateLedger();
@@ -157,6 +158,8 @@ class ContactWorldImpl : public ContactWorld {
   double m_dissipatedDamping = 0.0;   // running totals, through the last completed step
   double m_dissipatedFriction = 0.0;
   std::vector<Taken> m_taken;
+  std::vector<Contact3> m_contacts;  // this step's conservative contacts, by record
+  std::vector<double> m_minVolumes;
   EnergyLedger m_ledger;
   std::vector<std::string> m_warnings;
   std::unordered_map<const btCollisionShape*, bool> m_badShapes;
