@@ -11,7 +11,8 @@
 //   BM_BulletGjkEpa/<hull> btGjkPairDetector + btVoronoiSimplexSolver +
 //                          btGjkEpaPenetrationDepthSolver on two btConvexHullShape (default
 //                          margin 0.04), a fresh detector per call as btConvexConvexAlgorithm
-//                          makes one; the Result records the point. One point per call.
+//                          makes one, the same maximum distance (margins + contact breaking
+//                          threshold); the Result records the point. One point per call.
 //   BM_BulletGjkEpaClip/<hull>  the full btConvexConvexAlgorithm::processCollision through a
 //                          btCollisionDispatcher (btDefaultCollisionConfiguration) on two
 //                          btCollisionObjects whose btConvexHullShapes have
@@ -42,7 +43,16 @@
 //                  / face-plane early-out, clipped = fraction that went through the full
 //                  clipping and found nothing (edge-edge separations).
 // The bare names (BM_Overlap3D/box_box, ...) use the pen10 poses. A is placed at a random world
-// pose (rotation uniform, translation in [-10, 10]^3), X_WB = X_WA X_AB.
+// pose (rotation uniform, translation in [-10, 10]^3), X_WB = X_WA X_AB. Peers' counter
+// `points` is the mean number of contact points they report per call.
+//
+// Results go through benchmark::DoNotOptimize; scalars as const values (benchmark 1.7.1's
+// non-const overload uses a "+m,r" constraint that GCC can miscompile for scalars).
+//
+// Running (the machine is shared: repeat and compare medians):
+//   bench_contact --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//                 --benchmark_enable_random_interleaving=true --benchmark_out=bench.json
+//   python3 tests/benchmarks/ratio_table.py bench.json
 #include <bullet_ext/bullet_shapes.h>
 #include <bullet_ext/contact.h>
 
@@ -72,7 +82,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <map>
 #include <memory>
 #include <random>
@@ -545,6 +554,9 @@ void benchBulletGjkEpa(benchmark::State& st, Shape3* shape, Regime regime) {
   btVoronoiSimplexSolver simplex;
   btGjkEpaPenetrationDepthSolver epa;
   btDiscreteCollisionDetectorInterface::ClosestPointInput input;
+  // As btConvexConvexAlgorithm: report points within the margins plus the breaking threshold.
+  const btScalar reach = hullA->getMargin() + hullB->getMargin() + gContactBreakingThreshold;
+  input.m_maximumDistanceSquared = reach * reach;
   PointRecorder rec;
   auto call = [&](std::size_t k) {
     btGjkPairDetector gjk(hullA.get(), hullB.get(), &simplex, &epa);  // cold, as Bullet 3 does

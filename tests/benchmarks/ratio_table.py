@@ -6,11 +6,15 @@ Reads the JSON that Google Benchmark writes (--benchmark_format=json on stdout, 
 then every benchmark's median.
 
 With repetitions (--benchmark_repetitions=N) the "median" aggregate is used; without
-aggregates, the median of the repetitions found in the file. Times are per call, in ns.
+aggregates, the median of the repetitions found in the file. Given several files (runs at
+different times on a noisy machine), each benchmark's time is the median of its per-file
+medians and each ratio the median of the per-file ratios (ours and peer from the same run).
+Times are per call, in ns.
 
     bench_contact --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \\
                   --benchmark_out=bench.json
-    python3 tests/benchmarks/ratio_table.py bench.json [--metric real_time] [--strict]
+    python3 tests/benchmarks/ratio_table.py bench.json [more.json ...] [--metric real_time]
+                                            [--strict]
 
 Standard library only.
 """
@@ -98,29 +102,42 @@ def fmt_ns(v):
 
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("json", help="benchmark JSON file, or - for stdin")
+    ap.add_argument("json", nargs="+", help="benchmark JSON file(s), or - for stdin")
     ap.add_argument("--metric", choices=["cpu_time", "real_time"], default="cpu_time",
                     help="which time to compare (default: cpu_time)")
     ap.add_argument("--strict", action="store_true", help="exit 1 when a target fails")
     args = ap.parse_args(argv)
 
-    doc = load(args.json)
-    med = medians(doc, args.metric)
+    docs = [load(p) for p in args.json]
+    per_file = [medians(d, args.metric) for d in docs]
+    med = {}
+    for name in sorted({n for m in per_file for n in m}):
+        values = [m[name][0] for m in per_file if name in m]
+        cvs = [m[name][1] for m in per_file if name in m and m[name][1] is not None]
+        med[name] = (statistics.median(values), max(cvs) if cvs else None)
+    doc = docs[-1]
 
     def t(name):
         return med.get(name, (None, None))[0]
 
-    print(f"Targets (median {args.metric} per call, ns; ratio = ours / peer)\n")
+    def ratio_of(a_name, b_name):
+        """Median over the runs holding both of the paired ratio a / b."""
+        rs = [m[a_name][0] / m[b_name][0] for m in per_file
+              if a_name in m and b_name in m and m[b_name][0] > 0]
+        return statistics.median(rs) if rs else None
+
+    runs = f", median of {len(docs)} runs" if len(docs) > 1 else ""
+    print(f"Targets (median {args.metric} per call, ns{runs}; ratio = ours / peer)\n")
     print("| comparison | ours | ns | peer | ns | ratio | target | result |")
     print("|---|---|---:|---|---:|---:|---:|---|")
     failed = 0
     for label, ours, peer, target in TARGETS:
         a, b = t(ours), t(peer)
-        if a is None or b is None or b <= 0:
+        r = ratio_of(ours, peer)
+        if r is None:
             ratio, result = "n/a", "missing"
             failed += 1
         else:
-            r = a / b
             ratio = f"{r:.3f}"
             ok = r <= target
             result = "pass" if ok else "FAIL"
@@ -133,11 +150,13 @@ def main(argv):
     print("|---|---|---:|---|---:|---:|")
     for label, ours, peer in INFO:
         a, b = t(ours), t(peer)
-        if a is None or b is None:
+        r = ratio_of(ours, peer)
+        if r is None:
             continue
-        print(f"| {label} | `{ours}` | {fmt_ns(a)} | `{peer}` | {fmt_ns(b)} | {a / b:.3f} |")
+        print(f"| {label} | `{ours}` | {fmt_ns(a)} | `{peer}` | {fmt_ns(b)} | {r:.3f} |")
 
-    print(f"\nAll benchmarks (median {args.metric}, ns)\n")
+    runs = f", median of {len(docs)} runs" if len(docs) > 1 else ""
+    print(f"\nAll benchmarks (median {args.metric}, ns{runs}; cv = largest over the runs)\n")
     print("| benchmark | ns | cv |")
     print("|---|---:|---:|")
     for name, (value, cv) in med.items():
