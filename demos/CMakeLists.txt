@@ -1,2 +1,3 @@
 add_subdirectory(contact_probe)
 add_subdirectory(demo_contact_stiffness)
+add_subdirectory(run_scene)

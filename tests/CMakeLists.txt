@@ -39,3 +39,13 @@ if(BULLET_EXT_DEMOS)
   target_link_libraries(test_contact_probe PRIVATE nlohmann_json::nlohmann_json)
   add_dependencies(test_contact_probe contact_probe)
 endif()
+
+# The scene runner's command-line contract (runs the built run_scene on demos/scenes).
+if(BULLET_EXT_DEMOS)
+  bullet_ext_test(test_run_scene)
+  target_compile_definitions(test_run_scene PRIVATE
+    RUN_SCENE_PATH="$<TARGET_FILE:run_scene>"
+    SCENES_DIR="${PROJECT_SOURCE_DIR}/demos/scenes")
+  target_link_libraries(test_run_scene PRIVATE nlohmann_json::nlohmann_json)
+  add_dependencies(test_run_scene run_scene)
+endif()

@@ -36,10 +36,17 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   const double wn = n.dot(wRel);
   const Vec3 wt = wRel - wn * n;
 
-  // Normal dashpot, clamped so that the normal force never pulls.
+  // Normal dashpot, implicit in the step: it acts on the normal velocity v' the conservative
+  // force leaves, v' = v_n + F_n dt / m_eff, and solves v'' = v' - (c dt / m_eff) v'', so
+  //   F_d = -c v' / (1 + c dt / m_eff),
+  // which never reverses the velocity it damps (an explicit dashpot with c dt > 2 m_eff, or
+  // one fed the pre-step velocity across a force jump, puts energy in). For a resolved contact
+  // (c dt ≪ m_eff) it is the plain dashpot -c v_n. Clamped so the normal force never pulls.
   const double Fn = c.force_on_A.dot(n);
+  const double cMax = p.dt > 0 ? mEff / p.dt : 0.0;
   const double cn = 2.0 * p.zeta * std::sqrt(k * mEff);
-  const double Fd = std::max(-cn * vn, -Fn);
+  const double vPred = vn + Fn * invMassSum * p.dt;
+  const double Fd = std::max(-cn * vPred / (1.0 + cn * p.dt * invMassSum), -Fn);
   const double FN = Fn + Fd;
   out.damping.force = Fd * n;  // at the contact point
 
@@ -49,8 +56,9 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   // Friction: tangential and twisting Cundall-Strack springs.
   double springEnergy = 0.0;
   if (p.friction > 0 && k > 0) {
-    const double kt = p.tangentialStiffnessRatio * k;
-    const double ct = 2.0 * p.zeta * std::sqrt(kt * mEff);
+    // The spring is capped at ω dt = 1/2 for the pair's mass, the dashpot as above.
+    const double kt = std::min(p.tangentialStiffnessRatio * k, p.dt > 0 ? 0.25 * mEff / (p.dt * p.dt) : 0.0);
+    const double ct = std::min(2.0 * p.zeta * std::sqrt(kt * mEff), cMax);
     const double cap = p.friction * FN;
     // Turn the spring onto this step's contact plane, keeping its length.
     const double len = s.spring.norm();

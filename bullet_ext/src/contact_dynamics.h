@@ -10,6 +10,9 @@
 //                    is then reset to hold the cap);
 //   twisting         the same with an angle ψ, k_tw = k_t S/6, c_tw = c_t S/6, capped at
 //                    μ F_N r, r = (2/3) sqrt(S/π).
+// Coefficients are capped at what an explicit step of the pair's mass can take (dashpots at
+// m_eff/dt, the tangential spring at ω dt = 1/2), so a stiff setting or the linear
+// potential's jump degrades to the strongest stable damping instead of putting energy in.
 // Equal and opposite wrenches go to the two bodies (about a common point), so momentum is
 // conserved. The energy these forces take out of the motion this step is reported, split
 // as dissipative wrenches, with the change of the springs' stored energy.

@@ -112,7 +112,9 @@ ShapeEntry buildShape(const btCollisionShape* s) {
       }
       e.kind = ShapeEntry::Kind::Polygon;
       e.polygon = makePolygon(hull2d(pts), "btConvex2dShape");
-      if (child->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE) e.skin = child->getMargin();
+      // No skin in 2D: Bullet's detectors find in-plane normals for flat shapes only through
+      // their margins (with the margin taken off, overlapping flat polygons report depths
+      // along z, which the planar bodies cannot feel).
       break;
     }
     default:
@@ -186,7 +188,8 @@ void validateWorldContactDef(const WorldContactDef& d) {
 
 ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
     : m_world(world), m_def(def) {
-  m_zeta = dampingRatioForRestitution(def.restitution);
+  m_faceExponent = def.method == ContactMethod::Penetration ? def.penetrationExponent : faceForceExponent(def.potential);
+  m_zeta = dampingRatioForRestitution(def.restitution, m_faceExponent);
   m_contactDef.potential = def.potential;
   m_contactDef.computeEnergy = def.computeEnergy;
   m_contactDef.computeContactPoint = true;
@@ -318,7 +321,7 @@ void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
   }
   const Material m = combineMaterials(a, b);
   s.friction = m.friction;
-  s.zeta = dampingRatioForRestitution(m.restitution);
+  s.zeta = dampingRatioForRestitution(m.restitution, m_faceExponent);
   s.materialVersion = m_materialVersion;
 }
 

@@ -125,6 +125,7 @@ class ContactWorldImpl : public ContactWorld {
   btDiscreteDynamicsWorld& m_world;
   WorldContactDef m_def;
   double m_zeta = 0.0;
+  double m_faceExponent = 1.0;
   ContactDef m_contactDef;
   btGjkEpaPenetrationDepthSolver m_epa;
 

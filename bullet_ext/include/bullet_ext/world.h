@@ -62,8 +62,10 @@ struct WorldContactDef {
   Potential potential = powerPotential(1e9, 2.0);
 
   // Normal damping as a coefficient of restitution in [0, 1] (1: elastic). The dashpot
-  // coefficient is c = 2 ζ sqrt(k m_eff), with ζ chosen so that a linear contact whose force
-  // is clamped at zero (never attractive) rebounds with exactly this restitution.
+  // coefficient is c = 2 ζ sqrt(k m_eff), k = dF/dd, with ζ chosen so that a head-on face
+  // contact of this potential, its force clamped at zero (never attractive), rebounds with
+  // exactly this restitution (dampingRatioForRestitution). The linear potential's face
+  // force jumps at contact onset: no step resolves it, and its rebound is not controlled.
   double restitution = 1.0;
 
   // Coulomb friction with a Cundall-Strack tangential spring of stiffness
@@ -141,9 +143,16 @@ class ContactWorld {
 
 std::unique_ptr<ContactWorld> install(btDiscreteDynamicsWorld& world, const WorldContactDef& def);
 
-// The damping ratio ζ whose clamped linear contact rebounds with restitution e.
+// The damping ratio ζ whose clamped contact F = K d^q rebounds with restitution e (q = 1: a
+// linear spring, analytic; q > 1 integrated once). A face contact has q = m - 1 under the
+// power potential (faceForceExponent). For q < 1 (Hertz faces q = 1/2, linear q = 0) the
+// stiffness is unbounded at onset and the linear law is used: measured rebounds are listed
+// in the README.
 double dampingRatioForRestitution(double e);
-// The restitution of a clamped linear spring-dashpot with damping ratio ζ (the inverse).
+double dampingRatioForRestitution(double e, double q);
+// The restitution of a clamped spring-dashpot with damping ratio ζ (the inverse).
 double restitutionForDampingRatio(double zeta);
+double restitutionForDampingRatio(double zeta, double q);
+double faceForceExponent(const Potential& potential);
 
 }  // namespace bullet_ext
