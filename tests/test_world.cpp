@@ -173,7 +173,7 @@ TEST(ForceStage, SubstepsGiveTheSameTrajectory) {
 // Restitution
 
 // Head-on face impacts without gravity: the measured restitution is the requested one.
-double measuredRestitution(double e, bool onPlane) {
+double measuredRestitution(double e, bool onPlane, const Potential& potential = powerPotential(kKn, 2.0)) {
   BulletWorld W;
   btRigidBody* target = onPlane ? W.addPlane(btVector3(0, 0, 1), 0.0)
                                 : W.addBox(btVector3(0.15, 0.15, kHalf), 2.0, pose(btVector3(0, 0, -kHalf)));
@@ -182,7 +182,7 @@ double measuredRestitution(double e, bool onPlane) {
                               btVector3(0, 0, -1.0));
   box->setActivationState(DISABLE_DEACTIVATION);
   if (!onPlane) target->setActivationState(DISABLE_DEACTIVATION);
-  WorldContactDef def = elasticDef();
+  WorldContactDef def = elasticDef(potential);
   def.restitution = e;
   auto cw = install(W.world(), def);
   const double dt = 2e-5;
@@ -194,11 +194,25 @@ double measuredRestitution(double e, bool onPlane) {
 }
 
 TEST(Restitution, HeadOnImpactReproducesRequestedRestitution) {
+  // Power m = 2 (face contacts are linear springs: the analytic law) and m = 3 (the
+  // numerically calibrated law for F ∝ d²), same face stiffness scale.
+  const Potential cubic = powerPotential(1.5e14, 3.0);  // 96 N at 0.1 mm, as m = 2 with kKn
   for (double e : {0.2, 0.35, 0.5, 0.75, 0.9, 1.0}) {
-    const double onPlane = measuredRestitution(e, true);
-    const double onBox = measuredRestitution(e, false);
-    EXPECT_NEAR(onPlane, e, 0.05) << "plane, e = " << e;
-    EXPECT_NEAR(onBox, e, 0.05) << "box, e = " << e;
+    EXPECT_NEAR(measuredRestitution(e, true), e, 0.05) << "plane, e = " << e;
+    EXPECT_NEAR(measuredRestitution(e, false), e, 0.05) << "box, e = " << e;
+    EXPECT_NEAR(measuredRestitution(e, true, cubic), e, 0.05) << "plane, m = 3, e = " << e;
+  }
+}
+
+// Characterisation: Hertz face contacts (F ∝ d^{1/2}, unbounded stiffness at onset) get the
+// linear law, and rebound a little above the request (measured 0.267, 0.572, 0.838 for 0.2,
+// 0.5, 0.8). This fails if that gets worse than documented.
+TEST(Restitution, HertzFaceImpactWithinDocumentedError) {
+  const Potential hertz = hertzPotential(kKn * 0.04 * std::sqrt(0.04 * 1e-4) / (0.04 * std::sqrt(0.04)));
+  for (double e : {0.2, 0.5, 0.8, 1.0}) {
+    const double got = measuredRestitution(e, true, hertz);
+    EXPECT_GE(got, e - 0.01) << e;
+    EXPECT_LE(got, e + 0.075) << e;
   }
 }
 
