@@ -7,8 +7,12 @@
 #include <benchmark/benchmark.h>
 #include <btBulletDynamicsCommon.h>
 
+#include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -106,6 +110,51 @@ BENCHMARK(BM_Pile1000_penetration)->Name("BM_Pile1000/penetration")->Unit(benchm
 BENCHMARK(BM_Pile1000_bullet)->Name("BM_Pile1000/bullet")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pile1000_bullet_dt240)->Name("BM_Pile1000/bullet_dt240")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
+// --dt_sweep: each method for 1 s of simulated time at several steps; a pile is stable at a dt
+// when no box leaves the bin and the kinetic energy at the end is below 1 J (1000 boxes of
+// 1 kg settling from 2 cm drops).
+int dtSweep() {
+  struct Case {
+    const char* name;
+    ContactMethod* method;
+    double dt;
+  };
+  const Case cases[] = {{"volume", &kVolume, 1e-4},          {"volume", &kVolume, 2e-4},
+                        {"volume", &kVolume, 4e-4},          {"penetration", &kPenetration, 1e-4},
+                        {"penetration", &kPenetration, 2e-4}, {"penetration", &kPenetration, 4e-4},
+                        {"bullet", nullptr, 1.0 / 240},       {"bullet", nullptr, 1.0 / 60}};
+  std::printf("| method | dt (s) | kinetic at 1 s (J) | highest box (m) | stable | wall s per simulated s |\n");
+  std::printf("| --- | --- | --- | --- | --- | --- |\n");
+  for (const Case& c : cases) {
+    Pile pile(c.method, c.dt);
+    const auto start = std::chrono::steady_clock::now();
+    const int steps = static_cast<int>(0.95 / c.dt);  // the pile already ran 0.05 s
+    for (int i = 0; i < steps; ++i) pile.world.stepSimulation(c.dt, 0, c.dt);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    double K = 0, top = 0;
+    bool finite = true;
+    for (auto& b : pile.bodies) {
+      if (b->getInvMass() == 0) continue;
+      const btVector3 v = b->getLinearVelocity(), w = b->getAngularVelocity();
+      K += 0.5 * v.length2() / b->getInvMass() + 0.5 * w.dot(b->getLocalInertia() * w);
+      top = std::max(top, static_cast<double>(b->getWorldTransform().getOrigin().z()));
+      finite = finite && std::isfinite(v.x()) && std::isfinite(w.x());
+    }
+    const bool stable = finite && K < 1.0 && top < 2.5;
+    std::printf("| %s | %.3g | %.3g | %.3g | %s | %.3g |\n", c.name, c.dt, K, top, stable ? "yes" : "no",
+                wall / 0.95);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--dt_sweep") return dtSweep();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
