@@ -488,8 +488,16 @@ TEST(Sleeping, RestingStackSleepsAndWakes) {
   def.restitution = 0.2;
   def.friction = 0.5;
   auto cw = install(W.world(), def);
-  for (int i = 0; i < 40000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  double awakeContactEnergy = 0;
+  for (int i = 0; i < 40000; ++i) {
+    W.world().stepSimulation(1e-4, 0, 1e-4);
+    if (i == 10000) awakeContactEnergy = cw->ledger().potentialContact;
+  }
   for (btRigidBody* b : stack) EXPECT_EQ(b->getActivationState(), ISLAND_SLEEPING);
+  // Regression: sleeping pairs are not dispatched, and their stored energy used to drop out
+  // of the ledger.
+  EXPECT_GT(awakeContactEnergy, 0.0);
+  EXPECT_NEAR(cw->ledger().potentialContact, awakeContactEnergy, 0.05 * awakeContactEnergy);
   const btVector3 z0 = stack[0]->getWorldTransform().getOrigin();
   // A box thrown at the middle one wakes the stack through the volume contact.
   btRigidBody* shot = W.addBox(btVector3(0.05, 0.05, 0.05), 0.5, pose(btVector3(-0.6, 0, 3 * kHalf)), btVector3(4, 0, 0));

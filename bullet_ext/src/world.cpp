@@ -250,9 +250,11 @@ PairSlot* ContactWorldImpl::newSlot() {
     m_freeSlots.pop_back();
     s->~PairSlot();
     new (s) PairSlot();
+    s->live = true;
     return s;
   }
   m_slotStore.emplace_back();
+  m_slotStore.back().live = true;
   return &m_slotStore.back();
 }
 
@@ -260,6 +262,8 @@ void ContactWorldImpl::freeSlot(PairSlot* slot) {
   --m_liveSlots;
   // A record of this step may still point at it: neutralise.
   if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0) m_records[slot->recordIndex].slot = nullptr;
+  slot->live = false;
+  slot->energy = 0.0;
   m_freeSlots.push_back(slot);
 }
 
@@ -277,6 +281,7 @@ void ContactWorldImpl::record(const PairRecord& r) {
 }
 
 void ContactWorldImpl::release(PairSlot* slot) {
+  slot->energy = 0.0;
   if (slot->state.touching) {
     m_dissipatedFriction += slot->state.springEnergy;
     slot->state = PairState();
@@ -428,7 +433,7 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
 
   // Ledger.
   m_ledger.contacts += 1;
-  m_ledger.potentialContact += c.energy + w.springEnergy;
+  slot.energy = c.energy + w.springEnergy;
   m_dissipatedFriction -= w.springEnergyChange;
   m_ledger.maxOverlapRatio = std::max(m_ledger.maxOverlapRatio, c.volume / minVolume);
   const double invMassSum = mA.invMass + mB.invMass;
@@ -458,6 +463,7 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   for (int i = 0; i < m.getNumContacts(); ++i) penetrating += m.getContactPoint(i).getDistance() + skin < 0 ? 1 : 0;
   const double mEff = invMassSum > 0 && penetrating > 0 ? 1.0 / (invMassSum * penetrating) : 0.0;
   bool any = false;
+  slot.energy = 0.0;
   for (int i = 0; i < m.getNumContacts(); ++i) {
     const btManifoldPoint& pt = m.getContactPoint(i);
     const double d = -(pt.getDistance() + skin);
@@ -490,7 +496,7 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
     m_taken.push_back(taken);
     addWrench(r.bodyA, F, (x - mA.origin).cross(F));
     addWrench(r.bodyB, -F, -(x - mB.origin).cross(F));
-    m_ledger.potentialContact += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
+    slot.energy += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
     m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
     m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
   }
@@ -549,6 +555,8 @@ void ContactWorldImpl::computeAndApply() {
       pairVolume(r, m_contacts[i], m_minVolumes[i]);
     }
   }
+  for (const PairSlot& slot : m_slotStore)
+    if (slot.live) m_ledger.potentialContact += slot.energy;
   m_ledger.criticalTimeStep = m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;
   if (m_def.computeEnergy) accumulateLedger();
   // The one place that writes contact forces into bodies.

@@ -45,6 +45,10 @@ struct PairSlot {
   int materialVersion = -1;
   double friction = 0.0;
   double zeta = 0.0;
+  // The pair's stored energy (φ(V) and springs) when last computed; a pair of sleeping bodies
+  // is not dispatched, and keeps it, so the ledger still counts it.
+  double energy = 0.0;
+  bool live = false;
   std::unique_ptr<btPersistentManifold> manifold;  // penetration method only
 };
 
