@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 #include <random>
@@ -123,14 +124,16 @@ int dtSweep() {
                         {"volume", &kVolume, 4e-4},          {"penetration", &kPenetration, 1e-4},
                         {"penetration", &kPenetration, 2e-4}, {"penetration", &kPenetration, 4e-4},
                         {"bullet", nullptr, 1.0 / 240},       {"bullet", nullptr, 1.0 / 60}};
-  std::printf("| method | dt (s) | kinetic at 1 s (J) | highest box (m) | stable | wall s per simulated s |\n");
+  std::printf("| method | dt (s) | kinetic at 1 s (J) | highest box (m) | stable | CPU s per simulated s |\n");
   std::printf("| --- | --- | --- | --- | --- | --- |\n");
   for (const Case& c : cases) {
     Pile pile(c.method, c.dt);
-    const auto start = std::chrono::steady_clock::now();
+    // Processor time, not wall time: the sweep is long and the machine may be shared (run it
+    // with OMP_NUM_THREADS=1 so that one thread's time is the cost).
+    const std::clock_t start = std::clock();
     const int steps = static_cast<int>(0.95 / c.dt);  // the pile already ran 0.05 s
     for (int i = 0; i < steps; ++i) pile.world.stepSimulation(c.dt, 0, c.dt);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double cpu = static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
     double K = 0, top = 0;
     bool finite = true;
     for (auto& b : pile.bodies) {
@@ -142,7 +145,7 @@ int dtSweep() {
     }
     const bool stable = finite && K < 1.0 && top < 2.5;
     std::printf("| %s | %.3g | %.3g | %.3g | %s | %.3g |\n", c.name, c.dt, K, top, stable ? "yes" : "no",
-                wall / 0.95);
+                cpu / 0.95);
     std::fflush(stdout);
   }
   return 0;
