@@ -7,10 +7,11 @@
 namespace bullet_ext {
 namespace {
 
-constexpr int kMaskWords = (kMaxPolygonVertices + 63) / 64;
-
+// One bit per edge line of the other polygon: which lines a vertex lies outside of. W words
+// hold 64 W lines; the kernel picks W = 1 when both polygons have at most 64 edges.
+template <int W>
 struct EdgeMask {
-  uint64_t w[kMaskWords];
+  uint64_t w[W];
   void clear() {
     for (uint64_t& x : w) x = 0;
   }
@@ -70,8 +71,8 @@ struct Integrator {
 // Clip each edge of P (vertices in A's frame) by the lines of the other polygon that its
 // endpoints lie outside of. A surviving edge whose start was cut is where a chain of ∂O on
 // this side begins; one whose end was cut is where it ends.
-template <class Inside>
-void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask* outside,
+template <int W, class Inside>
+void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>* outside,
                const Line* lines, Inside inside, Integrator& integ, SideSums& side, bool withArea,
                int* chains, Vec2* entry, Vec2* exit) {
   for (int i = 0; i < nv; ++i) {
@@ -81,7 +82,7 @@ void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask* o
     double t0 = 0.0, t1 = 1.0;
     bool empty = false;
     bool cutStart = false, cutEnd = false;
-    for (int w = 0; w < kMaskWords && !empty; ++w) {
+    for (int w = 0; w < W && !empty; ++w) {
       uint64_t bits = outside[i].w[w] | outside[j].w[w];
       while (bits) {
         const int k = (w << 6) + __builtin_ctzll(bits);
@@ -116,17 +117,19 @@ void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask* o
   }
 }
 
+template <int W>
 struct Frames {
   Vec2 vB[kMaxPolygonVertices];
   Vec2 nB[kMaxPolygonVertices];
   Line lB[kMaxPolygonVertices];
   Line lA[kMaxPolygonVertices];
-  EdgeMask outA[kMaxPolygonVertices];
-  EdgeMask outB[kMaxPolygonVertices];
+  EdgeMask<W> outA[kMaxPolygonVertices];
+  EdgeMask<W> outB[kMaxPolygonVertices];
 };
 
+template <int W>
 bool separatedOrFill(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB, double tol,
-                     Frames& fr) {
+                     Frames<W>& fr) {
   const Vec2 c = X_AB * B.boundingCenter - A.boundingCenter;
   const double r = A.boundingRadius + B.boundingRadius;
   if (c.squaredNorm() >= r * r) return true;
@@ -164,18 +167,17 @@ bool separatedOrFill(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2
   return false;
 }
 
-}  // namespace
-
-bool provablySeparated2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB) {
-  Frames fr;
-  return separatedOrFill(A, B, X_AB, kPlaneTolerance * std::max(A.size, B.size), fr);
+// One mask word when both polygons have at most 64 edges.
+bool oneWord(const ConvexPolygon& A, const ConvexPolygon& B) {
+  return std::max(A.numVertices(), B.numVertices()) <= 64;
 }
 
-Overlap2 computeOverlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
-                         const OverlapQuery2& query) {
+template <int W>
+Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
+                  const OverlapQuery2& query) {
   Overlap2 out;
   const double tol = kPlaneTolerance * std::max(A.size, B.size);
-  Frames fr;
+  Frames<W> fr;
   if (separatedOrFill(A, B, X_AB, tol, fr)) return out;
 
   Integrator integ;
@@ -215,6 +217,24 @@ Overlap2 computeOverlap2(const ConvexPolygon& A, const ConvexPolygon& B, const P
     out.M_A = -out.M_B;
   }
   return out;
+}
+
+}  // namespace
+
+bool provablySeparated2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB) {
+  const double tol = kPlaneTolerance * std::max(A.size, B.size);
+  if (oneWord(A, B)) {
+    Frames<1> fr;
+    return separatedOrFill(A, B, X_AB, tol, fr);
+  }
+  Frames<(kMaxPolygonVertices + 63) / 64> fr;
+  return separatedOrFill(A, B, X_AB, tol, fr);
+}
+
+Overlap2 computeOverlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
+                         const OverlapQuery2& query) {
+  constexpr int kMaxWords = (kMaxPolygonVertices + 63) / 64;
+  return oneWord(A, B) ? overlap2<1>(A, B, X_AB, query) : overlap2<kMaxWords>(A, B, X_AB, query);
 }
 
 }  // namespace bullet_ext
