@@ -702,6 +702,28 @@ TEST(Install, BadDefinitionsAreRefusedByName) {
   EXPECT_THROW(cw->setMaterial(nullptr, Material{0.5, 2.0}), InvalidInput);
 }
 
+// Scaling a hull after install rebuilds its polyhedron: a cube hull resting on a plane, lifted,
+// scaled by 2 along z and dropped, comes to rest twice as high.
+TEST(Install, LocalScalingIsFollowed) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  auto* cube = new btConvexHullShape();
+  for (int i = 0; i < 8; ++i) cube->addPoint(btVector3((i & 1) ? kHalf : -kHalf, (i & 2) ? kHalf : -kHalf, (i & 4) ? kHalf : -kHalf));
+  btRigidBody* b = W.add(cube, 1.0, pose(btVector3(0, 0, kHalf)));
+  b->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.2;
+  auto cw = install(W.world(), def);
+  for (int i = 0; i < 2000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_NEAR(b->getWorldTransform().getOrigin().z(), kHalf, 1e-4);
+  b->setWorldTransform(pose(btVector3(0, 0, 0.3)));
+  b->setLinearVelocity(btVector3(0, 0, 0));
+  cube->setLocalScaling(btVector3(1, 1, 2));
+  W.world().updateSingleAabb(b);
+  for (int i = 0; i < 20000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_NEAR(b->getWorldTransform().getOrigin().z(), 2 * kHalf, 1e-3);
+}
+
 // A shape added after install that cannot be built is skipped with a warning, not thrown
 // mid-step, and the step stays finite.
 TEST(Install, BadShapeMidRunWarnsAndSkips) {
