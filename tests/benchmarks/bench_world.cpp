@@ -63,7 +63,7 @@ struct Pile {
       WorldContactDef def = defaultWorldContactDef();
       def.method = *method;
       def.potential = powerPotential(6.1e9, 2.0);
-      def.penetrationKn = 1e7;
+      def.penetrationKn = 2.5e6;  // four points of a face: 1e7 N/m, the volume model's face stiffness
       def.restitution = 0.3;
       def.friction = 0.5;
       contact = install(world, def);
@@ -114,7 +114,7 @@ BENCHMARK(BM_Pile1000_bullet_dt240)->Name("BM_Pile1000/bullet_dt240")->Unit(benc
 // --dt_sweep: each method for 1 s of simulated time at several steps; a pile is stable at a dt
 // when no box leaves the bin and the kinetic energy at the end is below 1 J (1000 boxes of
 // 1 kg settling from 2 cm drops).
-int dtSweep() {
+int dtSweep(const std::string& only) {
   struct Case {
     const char* name;
     ContactMethod* method;
@@ -127,6 +127,7 @@ int dtSweep() {
   std::printf("| method | dt (s) | kinetic at 1 s (J) | highest box (m) | stable | CPU s per simulated s |\n");
   std::printf("| --- | --- | --- | --- | --- | --- |\n");
   for (const Case& c : cases) {
+    if (!only.empty() && only != c.name) continue;
     Pile pile(c.method, c.dt);
     // Processor time, not wall time: the sweep is long and the machine may be shared (run it
     // with OMP_NUM_THREADS=1 so that one thread's time is the cost).
@@ -155,7 +156,10 @@ int dtSweep() {
 
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i)
-    if (std::string(argv[i]) == "--dt_sweep") return dtSweep();
+    if (std::string(argv[i]).rfind("--dt_sweep", 0) == 0) {
+      const std::string a = argv[i];
+      return dtSweep(a.size() > 11 ? a.substr(11) : std::string());  // --dt_sweep[=method]
+    }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
