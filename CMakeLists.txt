@@ -7,7 +7,7 @@ option(BULLET_EXT_DEMOS "Build the headless demos (contact_probe, ...)" ON)
 option(BULLET_EXT_BENCHMARKS "Build the Google Benchmark targets (bench_contact)" OFF)
 option(BULLET_EXT_SANITIZERS "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(BULLET_EXT_WERROR "Treat compiler warnings as errors" OFF)
-option(BULLET_EXT_OPENMP "Compute the force stage's overlaps in parallel (OpenMP)" ON)
+option(BULLET_EXT_OPENMP "Compute the force stage's overlaps in parallel (OpenMP; measured slower on a 2-vCPU machine)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -224,15 +224,16 @@ TEST(Overlap3DEdgeCases, SeparatedAndTouchingGiveNothing) {
   EXPECT_FALSE(computeOverlap3(A, makeBox(Vec3(0.2, 0.3, 0.2)), edge).overlapping);
   // Separated along an edge-edge axis only: A (turned 45° about x) has its top edge along x,
   // B (turned 45° about y) its bottom edge along y, 1 % apart along z, and no face plane of
-  // either separates them. The clipping finds nothing.
+  // either separates them. The bounding-box test's edge axes prove it; the clipping agrees.
   const ConvexPolyhedron C = makeBox(Vec3::Constant(0.5));
   const Pose3 X_WA(rotationAbout(Vec3::UnitX(), M_PI / 4), Vec3::Zero());
   const Pose3 X_WB(rotationAbout(Vec3::UnitY(), M_PI / 4), Vec3(0, 0, 1.01 * std::sqrt(2.0)));
-  EXPECT_FALSE(provablySeparated3(C, C, rel(X_WA, X_WB)));
+  EXPECT_TRUE(provablySeparated3(C, C, rel(X_WA, X_WB)));
   EXPECT_FALSE(computeOverlap3(C, C, rel(X_WA, X_WB)).overlapping);
   EXPECT_FALSE(computeOverlap3(C, C, rel(X_WB, X_WA)).overlapping);
   // Moved 2 % closer they do overlap, edge across edge.
   const Pose3 X_WB2(X_WB.R, Vec3(0, 0, 0.99 * std::sqrt(2.0)));
+  EXPECT_FALSE(provablySeparated3(C, C, rel(X_WA, X_WB2)));
   EXPECT_TRUE(computeOverlap3(C, C, rel(X_WA, X_WB2)).overlapping);
   // Far apart: the bounding spheres decide.
   EXPECT_TRUE(provablySeparated3(A, B, Pose3(Mat3::Identity(), Vec3(5, 0, 0))));

@@ -160,13 +160,45 @@ struct Frames {
   PlaneMask outB[kMaxPolyhedronVertices];  // B's vertices outside A's planes (rule B)
 };
 
-// Steps 1-3: bounding spheres, B in A's frame, and the face planes of both bodies as
-// separating axes (which also fills the outside masks the clipping reads).
+// The bodies' bounding boxes (each in its own frame) as oriented boxes: the 15 axes of the
+// separating-axis test, 3 face normals of each and the 9 cross products of their edges. For
+// an axis L the boxes are apart when |T·L| > r_A(L) + r_B(L), with T the centre offset and
+// r the box's projected radius, r(L) = Σ_k h_k |e_k·L|. The boxes contain the bodies, so
+// apart boxes prove apart bodies; for two boxes the test is exact.
+bool boundingBoxesApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
+  const Mat3& R = X_AB.R;
+  const Vec3 T = X_AB * B.boundingCenter - A.boundingCenter;
+  const Vec3& a = A.boxHalfExtents;
+  const Vec3& b = B.boxHalfExtents;
+  // |R| padded so that near-parallel edges (a cross product near zero) never claim a gap.
+  const Mat3 absR = R.cwiseAbs().array() + 1e-12;
+  // A's face normals.
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(T[i]) > a[i] + absR.row(i).dot(b)) return true;
+  // B's face normals.
+  for (int j = 0; j < 3; ++j)
+    if (std::abs(T.dot(R.col(j))) > absR.col(j).dot(a) + b[j]) return true;
+  // Edge cross products a_i × b_j.
+  for (int i = 0; i < 3; ++i) {
+    const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+    for (int j = 0; j < 3; ++j) {
+      const int j1 = (j + 1) % 3, j2 = (j + 2) % 3;
+      const double ra = a[i1] * absR(i2, j) + a[i2] * absR(i1, j);
+      const double rb = b[j1] * absR(i, j2) + b[j2] * absR(i, j1);
+      if (std::abs(T[i2] * R(i1, j) - T[i1] * R(i2, j)) > ra + rb) return true;
+    }
+  }
+  return false;
+}
+
+// Steps 1-3: bounding spheres and boxes, B in A's frame, and the face planes of both bodies
+// as separating axes (which also fills the outside masks the clipping reads).
 bool separatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                      double tol, Frames& fr) {
   const Vec3 c = X_AB * B.boundingCenter - A.boundingCenter;
   const double r = A.boundingRadius + B.boundingRadius;
   if (c.squaredNorm() >= r * r) return true;
+  if (boundingBoxesApart(A, B, X_AB)) return true;
 
   const int nvA = A.numVertices(), nvB = B.numVertices();
   for (int j = 0; j < nvB; ++j) {

@@ -140,6 +140,7 @@ void finish(ConvexPolyhedron& P, const std::string& what) {
   P.volume = V;
   P.centroid = o + c / V;
   P.boundingCenter = 0.5 * (lo + hi);
+  P.boxHalfExtents = 0.5 * (hi - lo);
   P.boundingRadius = 0;
   P.size = 0;
   for (const Vec3& v : P.vertices) {

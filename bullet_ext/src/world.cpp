@@ -541,7 +541,9 @@ void ContactWorldImpl::computeAndApply() {
   const int n = static_cast<int>(m_records.size());
   m_contacts.resize(m_records.size());
   m_minVolumes.resize(m_records.size());
+#if defined(_OPENMP)
 #pragma omp parallel for schedule(dynamic, 8) if (n >= 64)
+#endif
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
     if (r.slot && !r.penetration) conservativeContact(r, m_contacts[i], m_minVolumes[i]);

@@ -69,8 +69,8 @@ Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane
                                   const OverlapQuery3& query = {});
 
 // The early-out alone: true when a cheap test proves A and B do not overlap (bounding
-// spheres, then every face plane of both bodies as a separating axis). False means
-// "maybe overlapping".
+// spheres; the 15-axis test of their bounding boxes, exact for two boxes; then every face
+// plane of both bodies as a separating axis). False means "maybe overlapping".
 bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB);
 
 }  // namespace bullet_ext

@@ -42,7 +42,8 @@ struct ConvexPolyhedron {
 
   double volume = 0.0;
   Vec3 centroid = Vec3::Zero();      // of the solid
-  Vec3 boundingCenter = Vec3::Zero();
+  Vec3 boundingCenter = Vec3::Zero();  // also the centre of the vertices' bounding box
+  Vec3 boxHalfExtents = Vec3::Zero();  // half extents of that box, in the body frame
   double boundingRadius = 0.0;       // every vertex lies within this of boundingCenter
   double size = 0.0;                 // largest vertex distance from the centroid
 
