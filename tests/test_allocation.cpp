@@ -2,23 +2,8 @@
 #include <bullet_ext/contact.h>
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "testing/counting_new.h"
 #include "testing/test_shapes.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace bullet_ext {
 namespace {
@@ -42,7 +27,7 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
                                 return d;
                               }()};
   double sink = 0;
-  const long before = g_allocations.load();
+  const long before = testing::g_allocations.load();
   for (const ContactDef& def : defs) {
     for (int i = 0; i < 50; ++i) {
       const Contact3 c = computeContact3(A, Pose3(), i % 2 ? B : C, poses3[i], def);
@@ -51,13 +36,13 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
       sink += provablySeparated3(A, B, poses3[i]) ? 1 : 0;
     }
   }
-  const long after = g_allocations.load();
+  const long after = testing::g_allocations.load();
   EXPECT_GT(sink, 0.0);
   EXPECT_EQ(after - before, 0) << "heap allocations in the kernels";
   // The counter works: building a shape does allocate.
-  const long b2 = g_allocations.load();
+  const long b2 = testing::g_allocations.load();
   (void)makeBox(Vec3(1, 1, 1));
-  EXPECT_GT(g_allocations.load(), b2);
+  EXPECT_GT(testing::g_allocations.load(), b2);
 }
 
 }  // namespace

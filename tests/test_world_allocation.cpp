@@ -4,23 +4,8 @@
 #include <bullet_ext/world.h>
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
+#include "testing/counting_new.h"
 #include "testing/bullet_world.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace bullet_ext {
 namespace {
@@ -51,12 +36,12 @@ TEST(WorldAllocation, SteadyStateStepsDoNotAllocate) {
     auto cw = install(W.world(), def);
     for (int i = 0; i < 3000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
     int maxContacts = 0;
-    const long before = g_allocations.load();
+    const long before = testing::g_allocations.load();
     for (int i = 0; i < 500; ++i) {
       W.world().stepSimulation(1e-4, 0, 1e-4);
       maxContacts = std::max(maxContacts, cw->ledger().contacts);
     }
-    const long during = g_allocations.load() - before;
+    const long during = testing::g_allocations.load() - before;
     // The volume pile rests on all its contacts; the point-penalty pile chatters, so only some
     // of its pairs touch at any step.
     EXPECT_GE(maxContacts, method == ContactMethod::Volume ? 13 : 1) << "method " << static_cast<int>(method);

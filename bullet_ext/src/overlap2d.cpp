@@ -1,6 +1,8 @@
 // The 2D overlap kernel: clip each polygon's edges by the other's half-planes and integrate.
 #include <bullet_ext/overlap2d.h>
 
+#include "inside_rules.h"
+
 #include <algorithm>
 #include <cstdint>
 
@@ -22,15 +24,6 @@ struct Line {
   Vec2 n;
   double d;
   double signedDistance(const Vec2& x) const { return n.dot(x) - d; }
-};
-
-struct InsideA {
-  double tol;
-  bool operator()(double d) const { return d <= tol; }
-};
-struct InsideB {
-  double tol;
-  bool operator()(double d) const { return d < -tol; }
 };
 
 // Running sums over the segments of ∂O relative to a reference point on ∂O. A segment

@@ -1,6 +1,8 @@
 // The 3D overlap kernel: clip each body's faces by the other's half-spaces and integrate.
 #include <bullet_ext/overlap3d.h>
 
+#include "inside_rules.h"
+
 #include <algorithm>
 #include <cstdint>
 
@@ -24,17 +26,6 @@ struct PlaneMask {
       if (x) return true;
     return false;
   }
-};
-
-// The two inside rules of edge case 2: A's faces keep what lies on B's planes, B's faces
-// drop it, so a face shared by both bodies is counted once, on A.
-struct InsideA {
-  double tol;
-  bool operator()(double d) const { return d <= tol; }
-};
-struct InsideB {
-  double tol;
-  bool operator()(double d) const { return d < -tol; }
 };
 
 // Sutherland-Hodgman: the part of polygon `in` on the inside of `plane`.

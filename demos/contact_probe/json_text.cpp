@@ -1,6 +1,11 @@
 // A DOM-building SAX handler that remembers where parsing failed.
 #include "json_text.h"
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
 #include <vector>
 
 namespace contact_probe {
@@ -127,6 +132,38 @@ JsonParseResult parseJson(const std::string& text) {
   r.ok = true;
   r.value = std::move(builder.root());
   return r;
+}
+
+namespace {
+bool readAll(std::FILE* f, std::string& text) {
+  char buffer[1 << 16];
+  std::size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
+  return std::ferror(f) == 0;
+}
+}  // namespace
+
+bool readInput(const std::string& path, std::string& text, std::string& error) {
+  if (path == "-") {
+    if (readAll(stdin, text)) return true;
+    error = std::string("cannot read standard input: ") + std::strerror(errno);
+    return false;
+  }
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    error = "cannot read " + path + ": is a directory";
+    return false;
+  }
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    error = "cannot read " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  const bool ok = readAll(f, text);
+  const int readErrno = errno;
+  std::fclose(f);
+  if (!ok) error = "cannot read " + path + ": " + std::strerror(readErrno);
+  return ok;
 }
 
 }  // namespace contact_probe

@@ -31,4 +31,8 @@ struct JsonParseResult {
 // Parses one JSON document (trailing non-whitespace is an error). Never throws.
 JsonParseResult parseJson(const std::string& text);
 
+// Reads a whole input: the file at `path`, or standard input for "-". On failure returns
+// false and sets `error` to "cannot read <what>: <reason>".
+bool readInput(const std::string& path, std::string& text, std::string& error);
+
 }  // namespace contact_probe

@@ -1,13 +1,10 @@
 // contact_probe: the energy-conserving overlap contact model (Feng, Han & Owen 2012) on
 // pairs of convex bodies read from a JSON case file; one JSON line per case on stdout.
 #include <CLI/CLI.hpp>
-#include <cerrno>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <iostream>
 #include <string>
 
+#include "json_text.h"
 #include "probe.h"
 
 #ifndef CONTACT_PROBE_VERSION
@@ -57,13 +54,6 @@ EXIT STATUS
      level is malformed (no "cases" array) or its potential is bad; or a usage error.)";
 
 // The whole of a stream; false (errno set) when reading failed.
-bool readAll(std::FILE* f, std::string& text) {
-  char buffer[1 << 16];
-  std::size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
-  return std::ferror(f) == 0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -81,33 +71,11 @@ int main(int argc, char** argv) {
     return rc == 0 ? contact_probe::kExitOk : contact_probe::kExitFileError;
   }
 
-  std::string text;
-  std::string source = input;
-  if (input == "-") {
-    source = "<stdin>";
-    if (!readAll(stdin, text)) {
-      std::cerr << "contact_probe: cannot read standard input: " << std::strerror(errno) << '\n';
-      return contact_probe::kExitFileError;
-    }
-  } else {
-    std::error_code ec;
-    if (std::filesystem::is_directory(input, ec)) {
-      std::cerr << "contact_probe: cannot read " << input << ": is a directory\n";
-      return contact_probe::kExitFileError;
-    }
-    std::FILE* f = std::fopen(input.c_str(), "rb");
-    if (f == nullptr) {
-      std::cerr << "contact_probe: cannot read " << input << ": " << std::strerror(errno) << '\n';
-      return contact_probe::kExitFileError;
-    }
-    const bool ok = readAll(f, text);
-    const int readErrno = errno;
-    std::fclose(f);
-    if (!ok) {
-      std::cerr << "contact_probe: cannot read " << input << ": " << std::strerror(readErrno)
-                << '\n';
-      return contact_probe::kExitFileError;
-    }
+  std::string text, error;
+  const std::string source = input == "-" ? "<stdin>" : input;
+  if (!contact_probe::readInput(input, text, error)) {
+    std::cerr << "contact_probe: " << error << '\n';
+    return contact_probe::kExitFileError;
   }
   return contact_probe::runText(text, source, std::cout, std::cerr);
 }

@@ -4,11 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <cerrno>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -101,13 +97,6 @@ EXIT STATUS
   3  the run blew up: a body's state became NaN or Inf, or Bullet removed a body whose
      bounding box overflowed; the run stops and the summary is still printed.)";
 
-bool readAll(std::FILE* f, std::string& text) {
-  char buffer[1 << 16];
-  std::size_t n = 0;
-  while ((n = std::fread(buffer, 1, sizeof buffer, f)) > 0) text.append(buffer, n);
-  return std::ferror(f) == 0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,32 +126,11 @@ int main(int argc, char** argv) {
     return rc == 0 ? run_scene::kExitOk : run_scene::kExitBadScene;
   }
 
-  std::string text;
-  std::string source = input;
-  if (input == "-") {
-    source = "<stdin>";
-    if (!readAll(stdin, text)) {
-      std::cerr << "run_scene: cannot read standard input: " << std::strerror(errno) << '\n';
-      return run_scene::kExitBadScene;
-    }
-  } else {
-    std::error_code ec;
-    if (std::filesystem::is_directory(input, ec)) {
-      std::cerr << "run_scene: cannot read " << input << ": is a directory\n";
-      return run_scene::kExitBadScene;
-    }
-    std::FILE* f = std::fopen(input.c_str(), "rb");
-    if (f == nullptr) {
-      std::cerr << "run_scene: cannot read " << input << ": " << std::strerror(errno) << '\n';
-      return run_scene::kExitBadScene;
-    }
-    const bool ok = readAll(f, text);
-    const int readErrno = errno;
-    std::fclose(f);
-    if (!ok) {
-      std::cerr << "run_scene: cannot read " << input << ": " << std::strerror(readErrno) << '\n';
-      return run_scene::kExitBadScene;
-    }
+  std::string text, error;
+  const std::string source = input == "-" ? "<stdin>" : input;
+  if (!contact_probe::readInput(input, text, error)) {
+    std::cerr << "run_scene: " << error << '\n';
+    return run_scene::kExitBadScene;
   }
 
   const contact_probe::JsonParseResult parsed = contact_probe::parseJson(text);
