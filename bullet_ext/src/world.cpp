@@ -440,7 +440,10 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
   m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
   if (c.contained) {
     ++m_ledger.containedPairs;
-    warn("a body lies wholly inside another: the overlap model has no restoring force there");
+    if (m_ledger.containedPairs == 1 && !m_warnedContained) {
+      m_warnedContained = true;
+      warn("a body lies wholly inside another: the overlap model has no restoring force there");
+    }
   }
   m_reports.push_back({r.bodyA, r.bodyB, c.point, c.normal, w.force_on_A, c.volume, c.contained});
 }

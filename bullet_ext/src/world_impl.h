@@ -167,6 +167,7 @@ class ContactWorldImpl : public ContactWorld {
   std::vector<double> m_minVolumes;
   EnergyLedger m_ledger;
   std::vector<std::string> m_warnings;
+  bool m_warnedContained = false;
   std::unordered_map<const btCollisionShape*, bool> m_badShapes;
 };
 
