@@ -3,7 +3,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Shared helpers for the suites (random shapes and poses, counting allocator).
-add_library(bullet_ext_testing STATIC testing/test_shapes.cpp testing/bullet_world.cpp)
+add_library(bullet_ext_testing STATIC testing/test_shapes.cpp testing/bullet_world.cpp testing/scratch_files.cpp)
 target_include_directories(bullet_ext_testing PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(bullet_ext_testing PUBLIC bullet_ext::bullet_ext GTest::gtest PRIVATE bullet_ext_warnings)
 

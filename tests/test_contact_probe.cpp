@@ -22,6 +22,8 @@
 #include <string>
 #include <vector>
 
+#include "testing/scratch_files.h"
+
 #ifndef CONTACT_PROBE_PATH
 #error "CONTACT_PROBE_PATH must name the contact_probe binary"
 #endif
@@ -49,48 +51,11 @@ struct ProbeRun {
   std::vector<json> lines;  // stdout, one parsed object per line
 };
 
-// A scratch directory for this process's input and output files, removed at exit.
-struct ScratchDir {
-  fs::path path;
-  ScratchDir()
-      : path(fs::temp_directory_path() / ("contact_probe_test_" + std::to_string(::getpid()))) {
-    fs::create_directories(path);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-};
-
-const fs::path& scratchDir() {
-  static const ScratchDir dir;
-  return dir.path;
-}
-
-fs::path scratchFile(const std::string& stem) {
-  static int counter = 0;
-  return scratchDir() / (stem + "_" + std::to_string(++counter));
-}
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void writeFile(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-}
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using bullet_ext::testing::quoted;
+using bullet_ext::testing::readFile;
+using bullet_ext::testing::scratchDir;
+using bullet_ext::testing::scratchFile;
+using bullet_ext::testing::writeFile;
 
 // Runs `contact_probe <args>` (args already quoted as needed), stdin from `stdinFile` when
 // given, and parses stdout as JSON Lines unless told it is text.

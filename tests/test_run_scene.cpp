@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include "testing/scratch_files.h"
+
 #ifndef RUN_SCENE_PATH
 #error "RUN_SCENE_PATH must name the run_scene binary"
 #endif
@@ -58,47 +60,11 @@ const std::vector<std::string> kRequiredColumns = {"step",
 // ---------------------------------------------------------------------------------------
 // Running the tool
 
-struct ScratchDir {
-  fs::path path;
-  ScratchDir()
-      : path(fs::temp_directory_path() / ("run_scene_test_" + std::to_string(::getpid()))) {
-    fs::create_directories(path);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-};
-
-const fs::path& scratchDir() {
-  static const ScratchDir dir;
-  return dir.path;
-}
-
-fs::path scratchFile(const std::string& stem) {
-  static int counter = 0;
-  return scratchDir() / (stem + "_" + std::to_string(++counter));
-}
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void writeFile(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
-}
-
-std::string quoted(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using bullet_ext::testing::quoted;
+using bullet_ext::testing::readFile;
+using bullet_ext::testing::scratchDir;
+using bullet_ext::testing::scratchFile;
+using bullet_ext::testing::writeFile;
 
 struct Csv {
   std::vector<std::string> header;
