@@ -724,6 +724,62 @@ TEST(Install, LocalScalingIsFollowed) {
   EXPECT_NEAR(b->getWorldTransform().getOrigin().z(), 2 * kHalf, 1e-3);
 }
 
+// Regression: sensors (no contact response) were pushed like solids.
+TEST(Install, NoContactResponseBodiesGetNoForce) {
+  BulletWorld W;
+  btRigidBody* a = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, 0)));
+  btRigidBody* sensor = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0.05, 0.02, 0.03)));
+  sensor->setCollisionFlags(sensor->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  auto cw = install(W.world(), elasticDef());
+  for (int i = 0; i < 10; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_EQ(a->getLinearVelocity().length(), 0.0);
+  EXPECT_EQ(sensor->getLinearVelocity().length(), 0.0);
+  EXPECT_EQ(cw->ledger().contacts, 0);
+}
+
+// Regression: a kinematic body pushing into a sleeping one did not wake it (kinematic bodies
+// merge no islands, and Bullet wakes through manifolds, which volume contact does not make).
+TEST(Sleeping, KinematicPusherWakesASleepingBody) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf)));
+  btRigidBody* pusher = W.addBox(btVector3(kHalf, kHalf, kHalf), 0.0, pose(btVector3(-0.25, 0, kHalf + 0.01)));
+  pusher->setCollisionFlags(pusher->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+  pusher->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = elasticDef(powerPotential(6.1e9, 2.0));
+  def.restitution = 0.2;
+  def.friction = 0.3;
+  auto cw = install(W.world(), def);
+  for (int i = 0; i < 30000 && box->getActivationState() != ISLAND_SLEEPING; ++i)
+    W.world().stepSimulation(1e-4, 0, 1e-4);
+  ASSERT_EQ(box->getActivationState(), ISLAND_SLEEPING);
+  for (int i = 0; i < 2000; ++i) {  // the pusher moves +x at 0.5 m/s
+    btTransform X = pusher->getWorldTransform();
+    X.setOrigin(X.getOrigin() + btVector3(0.5e-4, 0, 0));
+    pusher->getMotionState()->setWorldTransform(X);
+    pusher->setWorldTransform(X);
+    W.world().stepSimulation(1e-4, 0, 1e-4);
+  }
+  EXPECT_NE(box->getActivationState(), ISLAND_SLEEPING);
+  EXPECT_GT(box->getWorldTransform().getOrigin().x(), 0.02);
+}
+
+// Regression: a pair recorded by a user's own collision pass and found apart by the step's
+// pass kept its stale record and got a phantom force.
+TEST(ForceStage, SecondDispatchReplacesTheRecord) {
+  BulletWorld W;
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf - 0.001)));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  auto cw = install(W.world(), elasticDef());
+  W.world().performDiscreteCollisionDetection();  // records the overlapping pair
+  box->setWorldTransform(pose(btVector3(0, 0, 0.9)));
+  W.world().updateSingleAabb(box);
+  W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_EQ(box->getLinearVelocity().length(), 0.0);
+  EXPECT_EQ(cw->ledger().contacts, 0);
+}
+
 // A shape added after install that cannot be built is skipped with a warning, not thrown
 // mid-step, and the step stays finite.
 TEST(Install, BadShapeMidRunWarnsAndSkips) {

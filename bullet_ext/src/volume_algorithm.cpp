@@ -49,6 +49,12 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
                                               const btDispatcherInfo& info, btManifoldResult*) {
   const btCollisionObjectWrapper* a = m_swapped ? body1Wrap : body0Wrap;
   const btCollisionObjectWrapper* b = m_swapped ? body0Wrap : body1Wrap;
+  // Sensors and ghosts (no contact response) get no force, whatever their flags were when the
+  // pair was made.
+  if (!a->getCollisionObject()->hasContactResponse() || !b->getCollisionObject()->hasContactResponse()) {
+    m_world->release(m_slot);
+    return;
+  }
   const ShapeEntry* sa = m_world->shape(a->getCollisionShape());
   const ShapeEntry* sb = m_world->shape(b->getCollisionShape());
   if (!sa || !sb) return;
@@ -104,7 +110,9 @@ btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorit
     const btCollisionObjectWrapper* body1Wrap) {
   const btCollisionObject* o0 = body0Wrap->getCollisionObject();
   const btCollisionObject* o1 = body1Wrap->getCollisionObject();
-  if (!m_world->selects(o0, o1)) {
+  // Pairs the user did not select, and pairs that need no response (sensors, ghosts), keep
+  // Bullet's algorithm.
+  if (!m_world->selects(o0, o1) || !ci.m_dispatcher1->needsResponse(o0, o1)) {
     return m_world
         ->defaultCreateFunc(body0Wrap->getCollisionShape()->getShapeType(),
                             body1Wrap->getCollisionShape()->getShapeType())

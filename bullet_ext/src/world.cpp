@@ -61,9 +61,56 @@ std::vector<Vec2> hull2d(std::vector<Vec2> p) {
   return h;
 }
 
+ShapeEntry::Key keyOf(const btCollisionShape* s) {
+  ShapeEntry::Key k;
+  k.type = s->getShapeType();
+  k.scaling = s->getLocalScaling();
+  switch (k.type) {
+    case BOX_SHAPE_PROXYTYPE:
+      k.size = static_cast<const btBoxShape*>(s)->getHalfExtentsWithMargin();
+      break;
+    case BOX_2D_SHAPE_PROXYTYPE:
+      k.size = static_cast<const btBox2dShape*>(s)->getHalfExtentsWithMargin();
+      break;
+    case CONVEX_HULL_SHAPE_PROXYTYPE: {
+      const auto* h = static_cast<const btConvexHullShape*>(s);
+      k.points = h->getUnscaledPoints();
+      k.extra = h->getNumPoints();
+      if (h->getNumPoints() > 0) k.size = h->getUnscaledPoints()[0];
+      break;
+    }
+    case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
+      const auto* c = static_cast<const btConvexPointCloudShape*>(s);
+      k.points = c->getUnscaledPoints();
+      k.extra = c->getNumPoints();
+      if (c->getNumPoints() > 0) k.size = c->getUnscaledPoints()[0];
+      break;
+    }
+    case STATIC_PLANE_PROXYTYPE: {
+      const auto* p = static_cast<const btStaticPlaneShape*>(s);
+      k.size = p->getPlaneNormal();
+      k.extra = p->getPlaneConstant();
+      break;
+    }
+    case CONVEX_2D_SHAPE_PROXYTYPE: {
+      const btConvexShape* child = static_cast<const btConvex2dShape*>(s)->getChildShape();
+      k.points = child;
+      if (child->getShapeType() == CONVEX_HULL_SHAPE_PROXYTYPE) {
+        const auto* h = static_cast<const btConvexHullShape*>(child);
+        k.extra = h->getNumPoints();
+        if (h->getNumPoints() > 0) k.size = h->getUnscaledPoints()[0] * h->getLocalScaling();
+      }
+      break;
+    }
+    default:
+      break;
+  }
+  return k;
+}
+
 ShapeEntry buildShape(const btCollisionShape* s) {
   ShapeEntry e;
-  e.scaling = s->getLocalScaling();
+  e.key = keyOf(s);
   switch (s->getShapeType()) {
     case BOX_SHAPE_PROXYTYPE:
       e.polyhedron = makePolyhedron(*static_cast<const btBoxShape*>(s));
@@ -75,7 +122,7 @@ ShapeEntry buildShape(const btCollisionShape* s) {
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
       const auto* c = static_cast<const btConvexPointCloudShape*>(s);
       std::vector<Vec3> pts;
-      for (int i = 0; i < c->getNumPoints(); ++i) pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.scaling));
+      for (int i = 0; i < c->getNumPoints(); ++i) pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.key.scaling));
       e.polyhedron = makeConvexHull(pts, "btConvexPointCloudShape");
       e.skin = s->getMargin();
       break;
@@ -189,7 +236,6 @@ void validateWorldContactDef(const WorldContactDef& d) {
 ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
     : m_world(world), m_def(def) {
   m_faceExponent = def.method == ContactMethod::Penetration ? def.penetrationExponent : faceForceExponent(def.potential);
-  m_zeta = dampingRatioForRestitution(def.restitution, m_faceExponent);
   m_contactDef.potential = def.potential;
   m_contactDef.computeEnergy = def.computeEnergy;
   m_contactDef.computeContactPoint = true;
@@ -210,15 +256,16 @@ void ContactWorldImpl::warn(const std::string& message) {
 }
 
 const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
+  const ShapeEntry::Key key = keyOf(s);
   auto it = m_shapes.find(s);
-  if (it != m_shapes.end() && it->second.scaling == s->getLocalScaling()) return &it->second;
-  if (m_badShapes.count(s)) return nullptr;
+  if (it != m_shapes.end() && it->second.key == key) return &it->second;
+  if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key) return nullptr;
   try {
     ShapeEntry e = buildShape(s);
     return &(m_shapes[s] = std::move(e));
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
-    m_badShapes[s] = true;
+    m_badShapes[s] = key;
     warn(std::string("shape skipped by volume contact: ") + e.what());
     return nullptr;
   }
@@ -260,6 +307,8 @@ PairSlot* ContactWorldImpl::newSlot() {
 
 void ContactWorldImpl::freeSlot(PairSlot* slot) {
   --m_liveSlots;
+  // A pair that ends without a last dispatch (a compound's child pair) lets its springs go.
+  if (slot->state.touching) m_dissipatedFriction += slot->state.springEnergy;
   // A record of this step may still point at it: neutralise.
   if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0) m_records[slot->recordIndex].slot = nullptr;
   slot->live = false;
@@ -281,6 +330,11 @@ void ContactWorldImpl::record(const PairRecord& r) {
 }
 
 void ContactWorldImpl::release(PairSlot* slot) {
+  // A record of this step (an earlier dispatch in the same step) no longer holds.
+  if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0) {
+    m_records[slot->recordIndex].slot = nullptr;
+    slot->recordIndex = -1;
+  }
   slot->energy = 0.0;
   if (slot->state.touching) {
     m_dissipatedFriction += slot->state.springEnergy;
@@ -326,7 +380,11 @@ void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
   }
   const Material m = combineMaterials(a, b);
   s.friction = m.friction;
-  s.zeta = dampingRatioForRestitution(m.restitution, m_faceExponent);
+  // The law's inversion integrates a contact when q ≠ 1 (tens of ms): once per restitution.
+  auto it = m_zetaByRestitution.find(m.restitution);
+  if (it == m_zetaByRestitution.end())
+    it = m_zetaByRestitution.emplace(m.restitution, dampingRatioForRestitution(m.restitution, m_faceExponent)).first;
+  s.zeta = it->second;
   s.materialVersion = m_materialVersion;
 }
 
@@ -347,6 +405,16 @@ BodyMotion motionOf(const btCollisionObject* o) {
 Pose2 planarPose(const btTransform& X) {
   const btMatrix3x3& R = X.getBasis();
   return Pose2(std::atan2(R[1][0], R[0][0]), Vec2(X.getOrigin().x(), X.getOrigin().y()));
+}
+}  // namespace
+
+// A kinematic body merges no islands, and Bullet wakes what it pushes through manifolds,
+// which volume contact does not make: a touching kinematic body wakes its partner (which
+// then moves from the next step on).
+namespace {
+void wakeByKinematic(btCollisionObject* a, btCollisionObject* b) {
+  if (a->isKinematicObject() && a->isActive() && !b->isActive()) b->activate();
+  if (b->isKinematicObject() && b->isActive() && !a->isActive()) a->activate();
 }
 }  // namespace
 
@@ -426,6 +494,7 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
   m_taken.push_back({r.bodyA, r.bodyB, c.point, w.damping, w.friction, power(w.damping, c.point, mA, mB),
                      power(w.friction, c.point, mA, mB)});
 
+  wakeByKinematic(r.bodyA, r.bodyB);
   // Equal and opposite on one line: B's torque about its centre.
   const Vec3 TB = -w.torque_on_A - (oA - oB).cross(w.force_on_A);
   addWrench(r.bodyA, w.force_on_A, w.torque_on_A);
@@ -503,7 +572,10 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
     m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
     m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
   }
-  if (any) m_ledger.contacts += 1;
+  if (any) {
+    m_ledger.contacts += 1;
+    wakeByKinematic(r.bodyA, r.bodyB);
+  }
 }
 
 void ContactWorldImpl::accumulateLedger() {
@@ -527,10 +599,6 @@ void ContactWorldImpl::accumulateLedger() {
 
 void ContactWorldImpl::computeAndApply() {
   const auto start = std::chrono::steady_clock::now();
-  // The ledger describes the start of this step: dissipation through the last step.
-  m_ledger.dissipatedDamping = m_dissipatedDamping;
-  m_ledger.dissipatedFriction = m_dissipatedFriction;
-  m_ledger.dissipated = m_dissipatedDamping + m_dissipatedFriction;
   m_ledger.contacts = 0;
   m_ledger.potentialContact = 0.0;
   m_ledger.maxOverlapRatio = 0.0;
@@ -562,6 +630,11 @@ void ContactWorldImpl::computeAndApply() {
   }
   for (const PairSlot& slot : m_slotStore)
     if (slot.live) m_ledger.potentialContact += slot.energy;
+  // The ledger describes the start of this step: the dashpots' work through the last step,
+  // and the springs as they stand now (their change this step is this step's state).
+  m_ledger.dissipatedDamping = m_dissipatedDamping;
+  m_ledger.dissipatedFriction = m_dissipatedFriction;
+  m_ledger.dissipated = m_dissipatedDamping + m_dissipatedFriction;
   m_ledger.criticalTimeStep = m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;
   if (m_def.computeEnergy) accumulateLedger();
   // The one place that writes contact forces into bodies.

@@ -30,7 +30,18 @@ struct ShapeEntry {
   ConvexPolyhedron polyhedron;
   ConvexPolygon polygon;
   Plane3 plane;               // body frame, solid side n·x ≤ d
-  btVector3 scaling{1, 1, 1}; // the local scaling it was built with
+  // What the entry was built from, checked on every use: a shape whose scaling, size or
+  // points changed, or a new shape at a freed one's address, is built again.
+  struct Key {
+    int type = -1;
+    btVector3 scaling{1, 1, 1};
+    btVector3 size{0, 0, 0};    // box half extents, plane normal, or a hull's first point
+    double extra = 0.0;         // plane constant, or a hull's point count
+    const void* points = nullptr;
+    bool operator==(const Key& o) const {
+      return type == o.type && scaling == o.scaling && size == o.size && extra == o.extra && points == o.points;
+    }
+  } key;
   // Bullet's detectors inflate hulls by their margin; the margin rule says it does not count,
   // so the penetration method takes it off the depths Bullet reports.
   double skin = 0.0;
@@ -128,8 +139,8 @@ class ContactWorldImpl : public ContactWorld {
 
   btDiscreteDynamicsWorld& m_world;
   WorldContactDef m_def;
-  double m_zeta = 0.0;
   double m_faceExponent = 1.0;
+  std::unordered_map<double, double> m_zetaByRestitution;
   ContactDef m_contactDef;
   btGjkEpaPenetrationDepthSolver m_epa;
 
@@ -168,7 +179,7 @@ class ContactWorldImpl : public ContactWorld {
   EnergyLedger m_ledger;
   std::vector<std::string> m_warnings;
   bool m_warnedContained = false;
-  std::unordered_map<const btCollisionShape*, bool> m_badShapes;
+  std::unordered_map<const btCollisionShape*, ShapeEntry::Key> m_badShapes;
 };
 
 }  // namespace bullet_ext
