@@ -291,7 +291,6 @@ btCollisionAlgorithmCreateFunc* ContactWorldImpl::defaultCreateFunc(int t0, int 
 }
 
 PairSlot* ContactWorldImpl::newSlot() {
-  ++m_liveSlots;
   if (!m_freeSlots.empty()) {
     PairSlot* s = m_freeSlots.back();
     m_freeSlots.pop_back();
@@ -306,7 +305,6 @@ PairSlot* ContactWorldImpl::newSlot() {
 }
 
 void ContactWorldImpl::freeSlot(PairSlot* slot) {
-  --m_liveSlots;
   // A pair that ends without a last dispatch (a compound's child pair) lets its springs go.
   if (slot->state.touching) m_dissipatedFriction += slot->state.springEnergy;
   // A record of this step may still point at it: neutralise.

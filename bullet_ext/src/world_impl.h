@@ -151,7 +151,6 @@ class ContactWorldImpl : public ContactWorld {
 
   std::deque<PairSlot> m_slotStore;
   std::vector<PairSlot*> m_freeSlots;
-  size_t m_liveSlots = 0;
 
   std::vector<PairRecord> m_records;
   struct Accum {
