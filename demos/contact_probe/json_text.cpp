@@ -5,6 +5,9 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <sstream>
+
+#include <bullet_ext/math.h>
 
 #include <vector>
 
@@ -142,6 +145,43 @@ bool readAll(std::FILE* f, std::string& text) {
   return std::ferror(f) == 0;
 }
 }  // namespace
+
+std::string join(const std::string& path, const char* key) {
+  return path.empty() ? std::string(key) : path + "." + key;
+}
+
+std::string fmt(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
+void fail(const std::string& path, const std::string& what) { throw bullet_ext::InvalidInput(path + ": " + what); }
+
+const nlohmann::json* findKey(const nlohmann::json& object, const char* key) {
+  const auto it = object.find(key);
+  return it == object.end() ? nullptr : &*it;
+}
+
+const nlohmann::json& requireKey(const nlohmann::json& object, const char* key, const std::string& path,
+                                 const std::string& why) {
+  const nlohmann::json* v = findKey(object, key);
+  if (v == nullptr) fail(join(path, key), "missing (" + why + ")");
+  return *v;
+}
+
+void warnUnknownKeys(const nlohmann::json& object, std::initializer_list<const char*> known,
+                     const std::string& path, const std::string& context, std::vector<std::string>& warnings) {
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    bool isKnown = false;
+    for (const char* k : known) isKnown = isKnown || it.key() == k;
+    if (isKnown) continue;
+    std::string list;
+    for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+    warnings.push_back(join(path, it.key().c_str()) + ": unknown key, ignored (" + context + " has " + list + ")");
+  }
+}
 
 bool readInput(const std::string& path, std::string& text, std::string& error) {
   if (path == "-") {

@@ -7,7 +7,9 @@
 
 #include <cstddef>
 #include <nlohmann/json.hpp>
+#include <initializer_list>
 #include <string>
+#include <vector>
 
 namespace contact_probe {
 
@@ -30,6 +32,19 @@ struct JsonParseResult {
 
 // Parses one JSON document (trailing non-whitespace is an error). Never throws.
 JsonParseResult parseJson(const std::string& text);
+
+// Field access for the validating readers of both tools: every message starts with the
+// field's path ("cases[3].a.orientation: ...").
+std::string join(const std::string& path, const char* key);  // "a.b", or "b" at the top
+std::string fmt(double x);                                    // 17 significant digits
+[[noreturn]] void fail(const std::string& path, const std::string& what);  // InvalidInput
+const nlohmann::json* findKey(const nlohmann::json& object, const char* key);
+const nlohmann::json& requireKey(const nlohmann::json& object, const char* key, const std::string& path,
+                                 const std::string& why);
+// One warning per key of `object` that is not in `known` ("<path>.<key>: unknown key, ignored
+// (<context> has <known>)").
+void warnUnknownKeys(const nlohmann::json& object, std::initializer_list<const char*> known,
+                     const std::string& path, const std::string& context, std::vector<std::string>& warnings);
 
 // Reads a whole input: the file at `path`, or standard input for "-". On failure returns
 // false and sets `error` to "cannot read <what>: <reason>".

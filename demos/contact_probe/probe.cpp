@@ -30,49 +30,12 @@ using bullet_ext::Vec3;
 constexpr double kQuaternionNormTolerance = 1e-6;
 constexpr const char* kShapes = "\"hull\", \"box\" or \"polygon\"";
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
-}
-
 // A short description of a JSON value for messages: its type and, when short, its text.
 std::string describe(const json& j) {
   if (j.is_null()) return "null";
   std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
   if (text.size() > 40) text = text.substr(0, 37) + "...";
   return std::string(j.type_name()) + " " + text;
-}
-
-[[noreturn]] void fail(const std::string& path, const std::string& what) {
-  throw InvalidInput(path + ": " + what);
-}
-
-const json* find(const json& object, const char* key) {
-  const auto it = object.find(key);
-  return it == object.end() ? nullptr : &*it;
-}
-
-const json& require(const json& object, const char* key, const std::string& path,
-                    const std::string& why) {
-  const json* v = find(object, key);
-  if (v == nullptr) fail(path + "." + key, "missing (" + why + ")");
-  return *v;
-}
-
-void warnUnknownKeys(const json& object, std::initializer_list<const char*> known,
-                     const std::string& path, const std::string& context,
-                     std::vector<std::string>& warnings) {
-  for (auto it = object.begin(); it != object.end(); ++it) {
-    bool isKnown = false;
-    for (const char* k : known) isKnown = isKnown || it.key() == k;
-    if (isKnown) continue;
-    std::string list;
-    for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-    warnings.push_back((path.empty() ? "" : path + ".") + it.key() + ": unknown key, ignored (" +
-                       context + " has " + list + ")");
-  }
 }
 
 double number(const json& j, const std::string& path) {
@@ -134,7 +97,7 @@ struct Body {
 
 Body parseBody(const json& j, const std::string& path, std::vector<std::string>& warnings) {
   if (!j.is_object()) fail(path, "expected a body object with a \"shape\", got " + describe(j));
-  const json& shape = require(j, "shape", path, std::string("one of ") + kShapes);
+  const json& shape = requireKey(j, "shape", path, std::string("one of ") + kShapes);
   if (!shape.is_string()) {
     fail(path + ".shape",
          std::string("expected a string, one of ") + kShapes + ", got " + describe(shape));
@@ -146,7 +109,7 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
     if (b.shape == "hull") {
       const std::string vpath = path + ".vertices";
       const auto pts =
-          points<3>(require(j, "vertices", path, "a hull's points [x, y, z] in the body frame"),
+          points<3>(requireKey(j, "vertices", path, "a hull's points [x, y, z] in the body frame"),
                     vpath, "[x, y, z]");
       b.polyhedron = bullet_ext::makeConvexHull(pts, vpath);
       const std::size_t used = b.polyhedron.vertices.size();
@@ -160,16 +123,16 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
       warnUnknownKeys(j, {"shape", "vertices", "position", "orientation"}, path, context, warnings);
     } else {
       const std::string hpath = path + ".half_extents";
-      const Vec3 h = vec<3>(require(j, "half_extents", path, "a box's half extents [hx, hy, hz]"),
+      const Vec3 h = vec<3>(requireKey(j, "half_extents", path, "a box's half extents [hx, hy, hz]"),
                             hpath, "[hx, hy, hz]");
       b.polyhedron = bullet_ext::makeBox(h, hpath);
       warnUnknownKeys(j, {"shape", "half_extents", "position", "orientation"}, path, context,
                       warnings);
     }
     Vec3 p = Vec3::Zero();
-    if (const json* pj = find(j, "position")) p = vec<3>(*pj, path + ".position", "[x, y, z]");
+    if (const json* pj = findKey(j, "position")) p = vec<3>(*pj, path + ".position", "[x, y, z]");
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-    if (const json* oj = find(j, "orientation")) q = quaternion(*oj, path + ".orientation");
+    if (const json* oj = findKey(j, "orientation")) q = quaternion(*oj, path + ".orientation");
     b.X_WB = bullet_ext::Pose3(q, p);
     return b;
   }
@@ -177,14 +140,14 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
     b.planar = true;
     const std::string vpath = path + ".vertices";
     const auto pts =
-        points<2>(require(j, "vertices", path,
+        points<2>(requireKey(j, "vertices", path,
                           "a polygon's corners [x, y], counter-clockwise, in the body frame"),
                   vpath, "[x, y]");
     b.polygon = bullet_ext::makePolygon(pts, vpath);
     Vec2 p = Vec2::Zero();
-    if (const json* pj = find(j, "position")) p = vec<2>(*pj, path + ".position", "[x, y]");
+    if (const json* pj = findKey(j, "position")) p = vec<2>(*pj, path + ".position", "[x, y]");
     double angle = 0.0;
-    if (const json* aj = find(j, "angle")) angle = number(*aj, path + ".angle");
+    if (const json* aj = findKey(j, "angle")) angle = number(*aj, path + ".angle");
     b.X_WB2 = bullet_ext::Pose2(angle, p);
     warnUnknownKeys(j, {"shape", "vertices", "position", "angle"}, path, context, warnings);
     return b;
@@ -295,7 +258,7 @@ CaseAnswer runCase(const json& c, std::size_t index, const bullet_ext::ContactDe
   try {
     if (!c.is_object())
       fail(path, "expected a case object {\"id\", \"a\", \"b\"}, got " + describe(c));
-    if (const json* idj = find(c, "id")) {
+    if (const json* idj = findKey(c, "id")) {
       if (!idj->is_string() && !idj->is_number()) {
         fail(path + ".id", "expected a string or a number, got " + describe(*idj));
       }
@@ -303,8 +266,8 @@ CaseAnswer runCase(const json& c, std::size_t index, const bullet_ext::ContactDe
     }
     std::vector<std::string> warnings;
     warnUnknownKeys(c, {"id", "a", "b"}, path, "a case", warnings);
-    const Body a = parseBody(require(c, "a", path, "body A"), path + ".a", warnings);
-    const Body b = parseBody(require(c, "b", path, "body B"), path + ".b", warnings);
+    const Body a = parseBody(requireKey(c, "a", path, "body A"), path + ".a", warnings);
+    const Body b = parseBody(requireKey(c, "b", path, "body B"), path + ".b", warnings);
     if (a.planar != b.planar) {
       auto kind = [](const Body& x) {
         return "a \"" + x.shape + "\" (" + (x.planar ? "2D" : "3D") + ")";
@@ -341,20 +304,20 @@ CaseAnswer runCase(const json& c, std::size_t index, const bullet_ext::ContactDe
 
 bullet_ext::Potential parsePotential(const json& doc, std::vector<std::string>& warnings) {
   bullet_ext::Potential p = bullet_ext::defaultPotential();
-  const json* pj = find(doc, "potential");
+  const json* pj = findKey(doc, "potential");
   if (pj == nullptr) return p;
   if (!pj->is_object()) {
     fail("potential", "expected an object {\"model\", \"kn\", \"m\"}, got " + describe(*pj));
   }
-  if (const json* mj = find(*pj, "model")) {
+  if (const json* mj = findKey(*pj, "model")) {
     if (!mj->is_string()) {
       fail("potential.model",
            "expected a string (\"linear\", \"hertz\" or \"power\"), got " + describe(*mj));
     }
     p.model = bullet_ext::parsePotentialModel(mj->get<std::string>(), "potential.model");
   }
-  if (const json* kj = find(*pj, "kn")) p.kn = number(*kj, "potential.kn");
-  if (const json* ej = find(*pj, "m")) {
+  if (const json* kj = findKey(*pj, "kn")) p.kn = number(*kj, "potential.kn");
+  if (const json* ej = findKey(*pj, "m")) {
     p.m = number(*ej, "potential.m");
     if (p.model != bullet_ext::PotentialModel::Power) {
       warnings.push_back(std::string("potential.m: ignored by the ") +
@@ -379,7 +342,7 @@ int runDocument(const json& doc, const std::string& source, std::ostream& out, s
         "the top level must be an object {\"potential\": {...}, \"cases\": [...]}, got " +
         describe(doc));
   }
-  const json* cases = find(doc, "cases");
+  const json* cases = findKey(doc, "cases");
   if (cases == nullptr) return fileError("cases: missing (the top level needs a \"cases\" array)");
   if (!cases->is_array())
     return fileError("cases: expected an array of cases, got " + describe(*cases));

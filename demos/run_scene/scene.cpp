@@ -1,6 +1,8 @@
 // Parsing and validating a scene file: every message starts with the field's path.
 #include "scene.h"
 
+#include "json_text.h"
+
 #include <bullet_ext/world.h>
 
 #include <cmath>
@@ -13,52 +15,17 @@ namespace {
 
 using json = nlohmann::json;
 using bullet_ext::InvalidInput;
+using contact_probe::fail;
+using contact_probe::findKey;
+using contact_probe::fmt;
+using contact_probe::join;
+using contact_probe::requireKey;
+using contact_probe::warnUnknownKeys;
 
 constexpr double kQuaternionNormTolerance = 1e-6;
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
-}
-
-[[noreturn]] void fail(const std::string& path, const std::string& what) {
-  throw InvalidInput(path + ": " + what);
-}
-
-std::string join(const std::string& path, const char* key) {
-  return path.empty() ? std::string(key) : path + "." + key;
-}
-
 std::string index(const std::string& path, std::size_t i) {
   return path + "[" + std::to_string(i) + "]";
-}
-
-const json* find(const json& object, const char* key) {
-  const auto it = object.find(key);
-  return it == object.end() ? nullptr : &*it;
-}
-
-const json& require(const json& object, const char* key, const std::string& path,
-                    const std::string& why) {
-  const json* v = find(object, key);
-  if (v == nullptr) fail(join(path, key), "missing (" + why + ")");
-  return *v;
-}
-
-void warnUnknownKeys(const json& object, std::initializer_list<const char*> known,
-                     const std::string& path, const std::string& context,
-                     std::vector<std::string>& warnings) {
-  for (auto it = object.begin(); it != object.end(); ++it) {
-    bool isKnown = false;
-    for (const char* k : known) isKnown = isKnown || it.key() == k;
-    if (isKnown) continue;
-    std::string list;
-    for (const char* k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-    warnings.push_back(join(path, it.key().c_str()) + ": unknown key, ignored (" + context +
-                       " has " + list + ")");
-  }
 }
 
 void requireObject(const json& j, const std::string& path, const std::string& what) {
@@ -154,7 +121,7 @@ Eigen::Quaterniond quaternion(const json& j, const std::string& path) {
 }
 
 double margin(const json& body, const std::string& path) {
-  const json* m = find(body, "margin");
+  const json* m = findKey(body, "margin");
   if (m == nullptr) return -1.0;
   return positive(*m, join(path, "margin"), " (metres)");
 }
@@ -162,7 +129,7 @@ double margin(const json& body, const std::string& path) {
 Piece boxPiece(const json& j, const std::string& path) {
   Piece p;
   p.kind = Piece::Kind::Box;
-  p.halfExtents = vec<3>(require(j, "half_extents", path, "a box's half extents [hx, hy, hz]"),
+  p.halfExtents = vec<3>(requireKey(j, "half_extents", path, "a box's half extents [hx, hy, hz]"),
                          join(path, "half_extents"), "[hx, hy, hz]", true);
   bullet_ext::makeBox(p.halfExtents, join(path, "half_extents"));  // the library's range check
   p.margin = margin(j, path);
@@ -174,7 +141,7 @@ Piece hullPiece(const json& j, const std::string& path, std::vector<std::string>
   p.kind = Piece::Kind::Hull;
   const std::string vpath = join(path, "vertices");
   const auto pts =
-      points<3>(require(j, "vertices", path, "a hull's points [x, y, z] in the body frame"), vpath,
+      points<3>(requireKey(j, "vertices", path, "a hull's points [x, y, z] in the body frame"), vpath,
                 "[x, y, z]", 4);
   p.hull = bullet_ext::makeConvexHull(pts, vpath);
   const std::size_t used = p.hull.vertices.size();
@@ -193,26 +160,26 @@ const char* kShapes2 = "\"polygon\"";
 
 void parseMaterial(const json& body, const std::string& path, BodySpec& b,
                    std::vector<std::string>& warnings) {
-  const json* m = find(body, "material");
+  const json* m = findKey(body, "material");
   if (m == nullptr) return;
   const std::string mpath = join(path, "material");
   requireObject(*m, mpath, "an object {\"friction\", \"restitution\"}");
-  if (const json* f = find(*m, "friction"))
+  if (const json* f = findKey(*m, "friction"))
     b.friction = nonNegative(*f, join(mpath, "friction"), "a non-negative number");
-  if (const json* r = find(*m, "restitution"))
+  if (const json* r = findKey(*m, "restitution"))
     b.restitution = unitInterval(*r, join(mpath, "restitution"));
   warnUnknownKeys(*m, {"friction", "restitution"}, mpath, "a material", warnings);
 }
 
 double parseMass(const json& body, const std::string& path) {
-  const json& m = require(body, "mass", path, "the body's mass in kg; 0 makes it static");
+  const json& m = requireKey(body, "mass", path, "the body's mass in kg; 0 makes it static");
   return nonNegative(m, join(path, "mass"), "a non-negative number (kg; 0 makes the body static)");
 }
 
 void staticMotionIgnored(const json& body, const BodySpec& b, std::vector<std::string>& warnings) {
   if (!b.isStatic()) return;
   for (const char* key : {"linear_velocity", "angular_velocity"}) {
-    if (find(body, key)) {
+    if (findKey(body, key)) {
       warnings.push_back(join(b.path, key) + ": ignored: the body is static (mass 0)");
     }
   }
@@ -225,15 +192,15 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   const std::string context = "a \"" + shape + "\" body";
   if (shape == "plane") {
     b.shape = BodySpec::Shape::Plane;
-    const Vec3 n = vec<3>(require(j, "normal", path, "the plane's normal [nx, ny, nz]"),
+    const Vec3 n = vec<3>(requireKey(j, "normal", path, "the plane's normal [nx, ny, nz]"),
                           join(path, "normal"), "[nx, ny, nz]");
     if (!(n.norm() > 0))
       fail(join(path, "normal"), "expected a non-zero vector, got " + show(j["normal"]));
-    const double c = number(require(j, "constant", path, "the solid is normal·x <= constant"),
+    const double c = number(requireKey(j, "constant", path, "the solid is normal·x <= constant"),
                             join(path, "constant"));
     b.planeNormal = n / n.norm();
     b.planeConstant = c / n.norm();
-    if (const json* m = find(j, "mass")) {
+    if (const json* m = findKey(j, "mass")) {
       const double mass = number(*m, join(path, "mass"));
       if (mass != 0.0) warnings.push_back(join(path, "mass") + ": ignored: a plane is static");
     }
@@ -259,7 +226,7 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   } else if (shape == "compound") {
     b.shape = BodySpec::Shape::Compound;
     const std::string cpath = join(path, "children");
-    const json& children = require(j, "children", path,
+    const json& children = requireKey(j, "children", path,
                                    "the compound's pieces [{\"shape\": \"box\" or \"hull\", ...}]");
     if (!children.is_array() || children.empty()) {
       fail(cpath,
@@ -270,7 +237,7 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
       const std::string p = index(cpath, i);
       const json& c = children[i];
       requireObject(c, p, "a piece {\"shape\": \"box\" or \"hull\", ...}");
-      const json& s = require(c, "shape", p, "\"box\" or \"hull\"");
+      const json& s = requireKey(c, "shape", p, "\"box\" or \"hull\"");
       if (!s.is_string()) fail(join(p, "shape"), "expected \"box\" or \"hull\", got " + show(s));
       Piece piece;
       const std::string childShape = s.get<std::string>();
@@ -287,9 +254,9 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
              "unknown piece shape " + show(s) + " (a compound's pieces are \"box\" or \"hull\")");
       }
       Vec3 pos = Vec3::Zero();
-      if (const json* pj = find(c, "position")) pos = vec<3>(*pj, join(p, "position"), "[x, y, z]");
+      if (const json* pj = findKey(c, "position")) pos = vec<3>(*pj, join(p, "position"), "[x, y, z]");
       Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-      if (const json* oj = find(c, "orientation")) q = quaternion(*oj, join(p, "orientation"));
+      if (const json* oj = findKey(c, "orientation")) q = quaternion(*oj, join(p, "orientation"));
       piece.X_UP = Pose3(q, pos);
       b.pieces.push_back(std::move(piece));
     }
@@ -303,14 +270,14 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   }
   b.mass = parseMass(j, path);
   Vec3 pos = Vec3::Zero();
-  if (const json* pj = find(j, "position")) pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
+  if (const json* pj = findKey(j, "position")) pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-  if (const json* oj = find(j, "orientation")) q = quaternion(*oj, join(path, "orientation"));
+  if (const json* oj = findKey(j, "orientation")) q = quaternion(*oj, join(path, "orientation"));
   b.X_WU = Pose3(q, pos);
   if (!b.isStatic()) {
-    if (const json* v = find(j, "linear_velocity"))
+    if (const json* v = findKey(j, "linear_velocity"))
       b.v = vec<3>(*v, join(path, "linear_velocity"), "[vx, vy, vz]");
-    if (const json* w = find(j, "angular_velocity"))
+    if (const json* w = findKey(j, "angular_velocity"))
       b.w = vec<3>(*w, join(path, "angular_velocity"), "[wx, wy, wz]");
   }
   staticMotionIgnored(j, b, warnings);
@@ -334,7 +301,7 @@ BodySpec parseBody2(const json& j, const std::string& path, const std::string& s
   p.kind = Piece::Kind::Polygon;
   const std::string vpath = join(path, "vertices");
   const auto pts =
-      points<2>(require(j, "vertices", path,
+      points<2>(requireKey(j, "vertices", path,
                         "a polygon's corners [x, y], counter-clockwise, in the body frame"),
                 vpath, "[x, y]", 3);
   p.polygon = bullet_ext::makePolygon(pts, vpath);
@@ -342,18 +309,18 @@ BodySpec parseBody2(const json& j, const std::string& path, const std::string& s
   b.pieces.push_back(std::move(p));
   b.mass = parseMass(j, path);
   Vec2 pos = Vec2::Zero();
-  if (const json* pj = find(j, "position")) pos = vec<2>(*pj, join(path, "position"), "[x, y]");
+  if (const json* pj = findKey(j, "position")) pos = vec<2>(*pj, join(path, "position"), "[x, y]");
   double angle = 0.0;
-  if (const json* aj = find(j, "angle"))
+  if (const json* aj = findKey(j, "angle"))
     angle = number(*aj, join(path, "angle"), "a number (radians)");
   b.X_WU =
       Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(angle, Vec3::UnitZ())), Vec3(pos.x(), pos.y(), 0));
   if (!b.isStatic()) {
-    if (const json* v = find(j, "linear_velocity")) {
+    if (const json* v = findKey(j, "linear_velocity")) {
       const Vec2 v2 = vec<2>(*v, join(path, "linear_velocity"), "[vx, vy]");
       b.v = Vec3(v2.x(), v2.y(), 0);
     }
-    if (const json* w = find(j, "angular_velocity")) {
+    if (const json* w = findKey(j, "angular_velocity")) {
       b.w = Vec3(0, 0,
                  number(*w, join(path, "angular_velocity"), "a number (rad/s, counter-clockwise)"));
     }
@@ -372,7 +339,7 @@ BodySpec parseBody(const json& j, std::size_t i, int dimension,
   const std::string path = index("bodies", i);
   requireObject(j, path, "a body object with a \"shape\"");
   const char* shapes = dimension == 3 ? kShapes3 : kShapes2;
-  const json& shape = require(j, "shape", path, std::string("one of ") + shapes);
+  const json& shape = requireKey(j, "shape", path, std::string("one of ") + shapes);
   if (!shape.is_string()) {
     fail(join(path, "shape"),
          std::string("expected a string, one of ") + shapes + ", got " + show(shape));
@@ -380,7 +347,7 @@ BodySpec parseBody(const json& j, std::size_t i, int dimension,
   const std::string s = shape.get<std::string>();
   BodySpec b = dimension == 3 ? parseBody3(j, path, s, warnings) : parseBody2(j, path, s, warnings);
   b.id = i;
-  if (const json* id = find(j, "id")) {
+  if (const json* id = findKey(j, "id")) {
     if (id->is_string()) {
       b.id = id->get<std::string>();
     } else if (id->is_number_integer() || id->is_number_unsigned()) {
@@ -397,15 +364,15 @@ bullet_ext::Potential parsePotential(const json& pj, const std::string& path,
                                      std::vector<std::string>& warnings) {
   bullet_ext::Potential p = defaults;
   requireObject(pj, path, "an object {\"model\", \"kn\", \"m\"}");
-  if (const json* mj = find(pj, "model")) {
+  if (const json* mj = findKey(pj, "model")) {
     if (!mj->is_string()) {
       fail(join(path, "model"),
            "expected a string (\"linear\", \"hertz\" or \"power\"), got " + show(*mj));
     }
     p.model = bullet_ext::parsePotentialModel(mj->get<std::string>(), join(path, "model"));
   }
-  if (const json* kj = find(pj, "kn")) p.kn = positive(*kj, join(path, "kn"), "");
-  if (const json* ej = find(pj, "m")) {
+  if (const json* kj = findKey(pj, "kn")) p.kn = positive(*kj, join(path, "kn"), "");
+  if (const json* ej = findKey(pj, "m")) {
     p.m = number(*ej, join(path, "m"), "a number >= 1");
     if (p.model != bullet_ext::PotentialModel::Power) {
       warnings.push_back(join(path, "m") + ": ignored by the " +
@@ -433,43 +400,43 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   const std::string path = "contact";
   requireObject(*cj, path,
                 "an object {\"method\", \"potential\", \"restitution\", \"friction\", ...}");
-  if (const json* m = find(*cj, "method")) {
+  if (const json* m = findKey(*cj, "method")) {
     if (!m->is_string()) {
       fail("contact.method",
            "expected a string (\"volume\", \"bullet\" or \"penetration\"), got " + show(*m));
     }
     c.method = parseMethod(m->get<std::string>(), "contact.method");
   }
-  if (const json* p = find(*cj, "potential"))
+  if (const json* p = findKey(*cj, "potential"))
     c.potential = parsePotential(*p, "contact.potential", c.potential, warnings);
-  if (const json* r = find(*cj, "restitution"))
+  if (const json* r = findKey(*cj, "restitution"))
     c.restitution = unitInterval(*r, "contact.restitution");
-  if (const json* f = find(*cj, "friction"))
+  if (const json* f = findKey(*cj, "friction"))
     c.friction = nonNegative(*f, "contact.friction", "a non-negative number");
-  if (const json* pd = find(*cj, "patch_damping"))
+  if (const json* pd = findKey(*cj, "patch_damping"))
     c.patchDamping = boolean(*pd, "contact.patch_damping");
-  if (const json* t = find(*cj, "tangential_stiffness_ratio"))
+  if (const json* t = findKey(*cj, "tangential_stiffness_ratio"))
     c.tangentialStiffnessRatio = positive(*t, "contact.tangential_stiffness_ratio", "");
-  if (const json* s = find(*cj, "safe_time_step_fraction")) {
+  if (const json* s = findKey(*cj, "safe_time_step_fraction")) {
     c.safeTimeStepFraction = positive(*s, "contact.safe_time_step_fraction", " in (0, 1]");
     if (c.safeTimeStepFraction > 1) {
       fail("contact.safe_time_step_fraction",
            "expected a positive number in (0, 1], got " + show(*s));
     }
   }
-  if (const json* pen = find(*cj, "penetration")) {
+  if (const json* pen = findKey(*cj, "penetration")) {
     const std::string pp = "contact.penetration";
     requireObject(*pen, pp, "an object {\"kn\", \"exponent\"}");
-    if (const json* k = find(*pen, "kn"))
+    if (const json* k = findKey(*pen, "kn"))
       c.penetrationKn = positive(*k, pp + ".kn", " (N/m^exponent)");
-    if (const json* e = find(*pen, "exponent")) {
+    if (const json* e = findKey(*pen, "exponent")) {
       c.penetrationExponent = number(*e, pp + ".exponent", "a number >= 1");
       if (!(c.penetrationExponent >= 1))
         fail(pp + ".exponent", "expected a number >= 1, got " + show(*e));
     }
     warnUnknownKeys(*pen, {"kn", "exponent"}, pp, "the penetration model", warnings);
   }
-  if (const json* s = find(*cj, "substeps")) {
+  if (const json* s = findKey(*cj, "substeps")) {
     substeps = positiveInteger(*s, "contact.substeps", 1000000);
     substepsGiven = true;
   }
@@ -542,28 +509,28 @@ Scene parseScene(const json& doc) {
          "expected a scene object {\"dt\", \"steps\", \"contact\", \"bodies\", ...}, got " +
              show(doc));
   }
-  if (const json* d = find(doc, "dimension")) {
+  if (const json* d = findKey(doc, "dimension")) {
     if (!(d->is_number_integer() || d->is_number_unsigned()) ||
         (d->get<long long>() != 2 && d->get<long long>() != 3)) {
       fail("dimension", "expected 2 or 3, got " + show(*d));
     }
     scene.dimension = static_cast<int>(d->get<long long>());
   }
-  if (const json* dt = find(doc, "dt")) scene.dt = positive(*dt, "dt", " (seconds)");
-  if (const json* s = find(doc, "steps")) scene.steps = positiveInteger(*s, "steps");
+  if (const json* dt = findKey(doc, "dt")) scene.dt = positive(*dt, "dt", " (seconds)");
+  if (const json* s = findKey(doc, "steps")) scene.steps = positiveInteger(*s, "steps");
   bool substepsGiven = false;
-  if (const json* s = find(doc, "substeps")) {
+  if (const json* s = findKey(doc, "substeps")) {
     scene.substeps = positiveInteger(*s, "substeps", 1000000);
     substepsGiven = true;
   }
-  if (const json* o = find(doc, "output_every"))
+  if (const json* o = findKey(doc, "output_every"))
     scene.outputEvery = positiveInteger(*o, "output_every");
-  if (const json* sl = find(doc, "sleeping")) scene.sleeping = boolean(*sl, "sleeping");
+  if (const json* sl = findKey(doc, "sleeping")) scene.sleeping = boolean(*sl, "sleeping");
   if (scene.dimension == 3) {
-    if (const json* g = find(doc, "gravity")) scene.gravity = vec<3>(*g, "gravity", "[gx, gy, gz]");
+    if (const json* g = findKey(doc, "gravity")) scene.gravity = vec<3>(*g, "gravity", "[gx, gy, gz]");
   } else {
     scene.gravity = Vec3(0, -9.81, 0);
-    if (const json* g = find(doc, "gravity")) {
+    if (const json* g = findKey(doc, "gravity")) {
       const Vec2 g2 = vec<2>(*g, "gravity", "[gx, gy] (a 2D scene)");
       scene.gravity = Vec3(g2.x(), g2.y(), 0);
     }
@@ -571,7 +538,7 @@ Scene parseScene(const json& doc) {
   long long contactSubsteps = scene.substeps;
   bool contactSubstepsGiven = false;
   scene.contact =
-      parseContact(find(doc, "contact"), contactSubsteps, contactSubstepsGiven, warnings);
+      parseContact(findKey(doc, "contact"), contactSubsteps, contactSubstepsGiven, warnings);
   if (contactSubstepsGiven) {
     if (substepsGiven && contactSubsteps != scene.substeps) {
       fail("contact.substeps", "is " + std::to_string(contactSubsteps) + " but substeps is " +
@@ -580,7 +547,7 @@ Scene parseScene(const json& doc) {
     scene.substeps = contactSubsteps;
   }
 
-  const json* bodies = find(doc, "bodies");
+  const json* bodies = findKey(doc, "bodies");
   if (bodies == nullptr) fail("bodies", "missing (the scene needs a \"bodies\" array)");
   if (!bodies->is_array() || bodies->empty()) {
     fail("bodies", "expected a non-empty array of bodies, got " + show(*bodies));
