@@ -6,20 +6,28 @@ add_library(bullet_ext
   src/overlap2d.cpp
   src/potential.cpp
   src/contact.cpp
+  src/sphere_overlap.cpp
+  src/tessellation.cpp
+  src/mesh_solid.cpp
+  src/obj_file.cpp
   src/bullet_shapes.cpp
+  src/bullet_smooth_shapes.cpp
+  src/bullet_mesh.cpp
   src/restitution.cpp
   src/contact_dynamics.cpp
   src/volume_algorithm.cpp
   src/world.cpp
 )
 add_library(bullet_ext::bullet_ext ALIAS bullet_ext)
+# Convex decomposition of closed triangle meshes: Bullet's HACD (Debian libbullet-extras-dev).
+find_library(BULLET_EXT_HACD_LIBRARY NAMES HACD-float64 HACD REQUIRED)
 target_include_directories(bullet_ext PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_definitions(bullet_ext PUBLIC BT_USE_DOUBLE_PRECISION)
 target_include_directories(bullet_ext SYSTEM PUBLIC ${BULLET_INCLUDE_DIRS})
 target_link_libraries(bullet_ext PUBLIC Eigen3::Eigen ${BULLET_LINK_LIBRARIES}
-                      PRIVATE $<BUILD_INTERFACE:bullet_ext_warnings>)
+                      PRIVATE ${BULLET_EXT_HACD_LIBRARY} $<BUILD_INTERFACE:bullet_ext_warnings>)
 # The force stage computes the pairs' overlaps in parallel with OpenMP when it is available.
 find_package(OpenMP)
 if(BULLET_EXT_OPENMP AND OpenMP_CXX_FOUND)

@@ -1,3 +1,4 @@
 add_subdirectory(contact_probe)
 add_subdirectory(demo_contact_stiffness)
 add_subdirectory(run_scene)
+add_subdirectory(demo_tessellation)

@@ -20,6 +20,10 @@ bullet_ext_test(test_shapes)
 bullet_ext_test(test_allocation)
 bullet_ext_test(test_world)
 bullet_ext_test(test_world_allocation)
+bullet_ext_test(test_sphere)
+bullet_ext_test(test_tessellation)
+bullet_ext_test(test_mesh_solid)
+bullet_ext_test(test_world_shapes)
 
 # Independent geometry oracle: qhull's halfspace intersection.
 find_package(Qhull REQUIRED)

@@ -10,10 +10,14 @@ namespace {
 
 TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
   std::mt19937 rng(9);
-  // Shapes at the capacity limits stress the fixed scratch too.
+  // Boxes, small hulls and (below) large hulls: each of the kernel's paths.
   const ConvexPolyhedron A = testing::randomHull(rng, 60), B = makeBox(Vec3(0.3, 0.4, 1.0 / 3));
   const ConvexPolyhedron C = testing::randomHull(rng, 12);
   const ConvexPolygon P = testing::randomPolygon(rng, 40), Q = makeRectangle(Vec2(0.3, 0.2));
+  // Large bodies take the per-thread scratch of the culled pass.
+  const ConvexPolyhedron L1 = testing::randomHull(rng, 400), L2 = testing::randomHull(rng, 300);
+  std::vector<Pose3> posesL;
+  for (int i = 0; i < 10; ++i) posesL.push_back(testing::overlappingPose(rng, L1, L2, 1e-3, 0.3));
   std::vector<Pose3> poses3;
   std::vector<Pose2> poses2;
   for (int i = 0; i < 50; ++i) {
@@ -35,6 +39,7 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
       sink += c.force_on_A.norm() + d.force_on_A.norm();
       sink += provablySeparated3(A, B, poses3[i]) ? 1 : 0;
     }
+    for (const Pose3& X : posesL) sink += computeContact3(L1, Pose3(), L2, X, def).force_on_A.norm();
   }
   const long after = testing::g_allocations.load();
   EXPECT_GT(sink, 0.0);

@@ -727,7 +727,7 @@ TEST(ContactProbeErrors, EachBadCaseNamesItsFieldAndTheRunGoesOn) {
       {withKey(goodA, "orientation", {nullptr, 0, 0, 1}), goodB, ".a.orientation[0]"},
       {withKey(goodA, "orientation", {0, 0, 1}), goodB, ".a.orientation"},
       {withKey(goodA, "orientation", "identity"), goodB, ".a.orientation"},
-      {withKey(goodA, "shape", "sphere"), goodB, ".a.shape"},
+      {withKey(goodA, "shape", "torus"), goodB, ".a.shape"},
       {without(goodA, "shape"), goodB, ".a.shape"},
       {withKey(goodA, "shape", 3), goodB, ".a.shape"},
       {without(goodA, "half_extents"), goodB, ".a.half_extents"},
@@ -912,6 +912,110 @@ TEST(ContactProbeCli, StdinWithDash) {
   EXPECT_NE(r.err.find("line 3"), std::string::npos) << r.err;
 }
 
+// ---------------------------------------------------------------------------------------
+// Spheres, disks, tessellated shapes and the penetration measure (closed forms)
+
+constexpr double kPi = 3.14159265358979323846;
+
+json sphere(double r, const Vec3& p) { return {{"shape", "sphere"}, {"radius", r}, {"position", arr(p)}}; }
+json disk(double r, const Vec2& p) { return {{"shape", "disk"}, {"radius", r}, {"position", arr(p)}}; }
+
+// The lens of two spheres (closed form) under the linear potential: |F| = kn π a², along
+// the centres, no torque; the same with the bodies swapped.
+TEST(ContactProbeShapes, SphereLensLinear) {
+  const double rA = 1.0 / 3, rB = 0.5, D = 0.7, kn = 3.0;
+  const Vec3 pA(0.2, -0.1, 0.4), u = Vec3(0.6, 0.0, 0.8);
+  const json cases = json::array({pair("ab", sphere(rA, pA), sphere(rB, pA + D * u)),
+                                  pair("ba", sphere(rB, pA + D * u), sphere(rA, pA))});
+  const ProbeRun r = runDoc(document(cases, {{"model", "linear"}, {"kn", kn}}));
+  ASSERT_EQ(r.status, 0) << r.err;
+  ASSERT_EQ(r.lines.size(), 2u);
+  const double V = kPi * std::pow(rA + rB - D, 2) *
+                   (D * D + 2 * D * rA - 3 * rA * rA + 2 * D * rB + 6 * rA * rB - 3 * rB * rB) / (12 * D);
+  const double x = (D * D + rA * rA - rB * rB) / (2 * D), a2 = rA * rA - x * x;
+  EXPECT_NEAR(num(r.lines[0]["volume"]), V, 1e-12 * V);
+  expectVecNear(v3(r.lines[0]["force_on_a"]), Vec3(-kn * kPi * a2 * u), 1e-12, "force");
+  expectVecNear(v3(r.lines[0]["torque_on_a"]), Vec3(Vec3::Zero()), 1e-14, "torque");
+  expectVecNear(v3(r.lines[1]["force_on_a"]), Vec3(kn * kPi * a2 * u), 1e-12, "swapped");
+  EXPECT_NEAR(num(r.lines[0]["potential_energy"]), kn * V, 1e-12);
+  EXPECT_FALSE(r.lines[0].contains("resolution"));
+}
+
+// A sphere centred on a cube's edge holds a quarter of its volume, on a vertex an eighth.
+TEST(ContactProbeShapes, SphereOnCubeEdgeAndVertex) {
+  const double h = 5.0;
+  const json cube = box(Vec3(h, h, h));
+  const json cases = json::array({pair("edge", sphere(1.0, Vec3(h, h, 0.3)), cube),
+                                  pair("vertex", cube, sphere(1.0, Vec3(-h, h, -h)))});
+  const ProbeRun r = runDoc(document(cases));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NEAR(num(r.lines[0]["volume"]), kPi / 3, 1e-9);
+  EXPECT_NEAR(num(r.lines[1]["volume"]), kPi / 6, 1e-9);
+}
+
+// The penetration measure: F = kn d^{3/2} (hertz) along the centres, φ = (2/5) kn d^{5/2};
+// other pairs are errors that name the pair, and the run goes on.
+TEST(ContactProbeShapes, PenetrationMeasure) {
+  const double rA = 0.4, rB = 0.25, D = 0.6, kn = 7.0;
+  const Vec3 u = Vec3(0, 1, 0);
+  const json cases = json::array({pair("s", sphere(rA, Vec3::Zero()), sphere(rB, D * u)),
+                                  pair("d", disk(rA, Vec2::Zero()), disk(rB, Vec2(0, D))),
+                                  pair("bad", sphere(rA, Vec3::Zero()), box(Vec3(1, 1, 1), D * u))});
+  const ProbeRun r = runDoc(document(cases, {{"model", "hertz"}, {"kn", kn}, {"measure", "penetration"}}));
+  EXPECT_EQ(r.status, 1);
+  ASSERT_EQ(r.lines.size(), 3u);
+  const double d = rA + rB - D;
+  EXPECT_NEAR(num(r.lines[0]["depth"]), d, 1e-15);
+  expectVecNear(v3(r.lines[0]["force_on_a"]), Vec3(-kn * std::pow(d, 1.5) * u), 1e-14, "force");
+  EXPECT_NEAR(num(r.lines[0]["potential_energy"]), 0.4 * kn * std::pow(d, 2.5), 1e-15);
+  expectVecNear(v2(r.lines[1]["force_on_a"]), Vec2(0, -kn * std::pow(d, 1.5)), 1e-14, "2D force");
+  ASSERT_TRUE(r.lines[2].contains("error"));
+  const std::string e = r.lines[2]["error"];
+  EXPECT_NE(e.find("sphere and disk pairs only"), std::string::npos) << e;
+  EXPECT_NE(e.find("\"box\""), std::string::npos) << e;
+  const ProbeRun bad = runDoc(document(cases, {{"measure", "depth"}}));
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("potential.measure"), std::string::npos) << bad.err;
+}
+
+// A tessellated cylinder standing on a box: its flat face is exact, so the force is the
+// face's (linear: kn π r²) and the answer reports the resolution; a finer tolerance gives
+// more segments; a bad tolerance names the field.
+TEST(ContactProbeShapes, TessellatedShapesReportTheirResolution) {
+  const double r = 0.3, hh = 0.4, kn = 2.0;
+  json cyl = {{"shape", "cylinder"}, {"radius", r}, {"half_height", hh}};
+  json fine = cyl;
+  fine["tolerance"] = 1e-3;
+  json badTol = cyl;
+  badTol["tolerance"] = 0.7;
+  const json floor = box(Vec3(1, 1, 1), Vec3(0, 0, -1 - hh + 0.01));
+  const json cases = json::array({pair("auto", cyl, floor), pair("fine", fine, floor), pair("bad", badTol, floor),
+                                  pair("capsule", {{"shape", "capsule"}, {"radius", 0.2}, {"half_height", 0.1}},
+                                       sphere(0.3, Vec3(0.45, 0, 0))),
+                                  pair("ellipsoid", {{"shape", "ellipsoid"}, {"radii", {0.3, 0.2, 0.1}}},
+                                       box(Vec3(1, 1, 1), Vec3(0, 0, -1.09)))});
+  const ProbeRun run = runDoc(document(cases, {{"model", "linear"}, {"kn", kn}}));
+  EXPECT_EQ(run.status, 1);
+  ASSERT_EQ(run.lines.size(), 5u);
+  for (int i : {0, 1}) {
+    const json& l = run.lines[static_cast<std::size_t>(i)];
+    ASSERT_TRUE(l.contains("resolution")) << l.dump();
+    const int n = l["resolution"]["a"]["segments"];
+    // The cap is the regular n-gon inscribed in (or scaled about) the circle.
+    const double area = -num(l["force_on_a"][2]) / kn;
+    EXPECT_NEAR(num(l["force_on_a"][2]) / kn, kPi * r * r, 0.02 * kPi * r * r);
+    (void)area;
+    EXPECT_GE(n, 8);
+    EXPECT_LE(num(l["resolution"]["a"]["tolerance"]), i == 1 ? 1e-3 : 0.05);
+  }
+  EXPECT_GT(run.lines[1]["resolution"]["a"]["segments"].get<int>(), run.lines[0]["resolution"]["a"]["segments"].get<int>());
+  ASSERT_TRUE(run.lines[2].contains("error"));
+  EXPECT_NE(run.lines[2]["error"].get<std::string>().find("tolerance"), std::string::npos);
+  EXPECT_TRUE(run.lines[3].contains("resolution") && run.lines[3]["resolution"].contains("a") &&
+              !run.lines[3]["resolution"].contains("b"));
+  EXPECT_GT(num(run.lines[4]["volume"]), 0.0);
+}
+
 TEST(ContactProbeCli, HelpDocumentsTheContract) {
   const ProbeRun r = runArgs("--help", {}, false);
   EXPECT_EQ(r.status, 0) << r.err;
@@ -943,7 +1047,16 @@ TEST(ContactProbeCli, HelpDocumentsTheContract) {
                            "warnings",
                            "EXIT",
                            "standard input",
-                           "line and column"}) {
+                           "line and column",
+                           "sphere",
+                           "cylinder",
+                           "capsule",
+                           "cone",
+                           "ellipsoid",
+                           "disk",
+                           "measure",
+                           "penetration",
+                           "resolution"}) {
     EXPECT_NE(r.out.find(word), std::string::npos) << "--help does not mention " << word;
   }
 }

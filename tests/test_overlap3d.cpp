@@ -5,6 +5,11 @@
 
 #include "testing/test_shapes.h"
 
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
 namespace bullet_ext {
 namespace {
 
@@ -388,6 +393,209 @@ TEST(OverlapHalfspace, AgreesWithHugeBoxAndGradient) {
       EXPECT_NEAR(g, hs.S_A[k], 1e-6 * (hs.S_A.norm() + 1e-3)) << trial;
     }
   }
+}
+
+// Two boxes take their own path (clipped in each other's frame); the same boxes built as
+// hulls of their corners take the general one. Both must agree on every output.
+TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
+  std::mt19937 rng(68);
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.7)), B = makeBox(Vec3(0.4, 0.6, 0.25));
+  const ConvexPolyhedron hA = makeConvexHull(A.vertices), hB = makeConvexHull(B.vertices);
+  ASSERT_TRUE(A.isBox && !hA.isBox);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double frac = std::pow(10.0, -4.0 + 4.0 * (trial % 9) / 8.0);
+    const Pose3 X = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
+    for (const bool volume : {true, false}) {
+      OverlapQuery3 q;
+      q.volume = volume;
+      const Overlap3 o = computeOverlap3(A, B, X, q), g = computeOverlap3(hA, hB, X, q);
+      ASSERT_EQ(o.overlapping, g.overlapping) << trial;
+      EXPECT_EQ(o.contained, g.contained) << trial;
+      const double s = o.area_A + o.area_B;
+      EXPECT_NEAR(o.volume, g.volume, 1e-12 * A.volume) << trial;
+      EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-10) << trial;
+      EXPECT_LE((o.S_A - g.S_A).norm(), 1e-12 * s) << trial;
+      EXPECT_LE((o.S_B - g.S_B).norm(), 1e-12 * s) << trial;
+      EXPECT_LE((o.M_A - g.M_A).norm(), 1e-12 * s) << trial;
+      EXPECT_LE((o.M_B - g.M_B).norm(), 1e-12 * s) << trial;
+      EXPECT_NEAR(o.area_B, g.area_B, 1e-12 * s) << trial;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Large bodies: the kernel touches only the faces near the contact (overlap3d.h, step 3).
+
+// An n-sided cylinder: the hull of n points on each of two rim circles, turned by `phase`.
+ConvexPolyhedron cylinderHull(int n, double radius, double halfHeight, double phase) {
+  std::vector<Vec3> pts;
+  for (int k = 0; k < n; ++k) {
+    const double a = phase + 2.0 * M_PI * k / n;
+    pts.emplace_back(radius * std::cos(a), radius * std::sin(a), -halfHeight);
+    pts.emplace_back(radius * std::cos(a), radius * std::sin(a), halfHeight);
+  }
+  return makeConvexHull(pts, "cylinder");
+}
+
+// REFERENCE: the vertices of A ∩ B are endpoints of the edges of one body clipped by all the
+// other body's half-spaces (Cyrus-Beck, no culling); the hull of those points (makeConvexHull,
+// whose mass properties the shape tests check) gives V and the centroid. Returns V = 0 when
+// fewer than four points survive or they span no volume.
+struct Reference {
+  double volume = 0.0;
+  Vec3 centroid = Vec3::Zero();
+};
+
+void clippedEdgePoints(const ConvexPolyhedron& P, const Pose3& X_AP, const ConvexPolyhedron& Q,
+                       const Pose3& X_AQ, std::vector<Vec3>& out) {
+  for (int f = 0; f < P.numFaces(); ++f) {
+    const int* idx = P.face(f);
+    for (int i = 0; i < P.faceSize(f); ++i) {
+      const Vec3 a = X_AP * P.vertices[idx[i]];
+      const Vec3 b = X_AP * P.vertices[idx[(i + 1) % P.faceSize(f)]];
+      double t0 = 0.0, t1 = 1.0;
+      for (const Plane3& pl : Q.planes) {
+        const Vec3 n = X_AQ.R * pl.n;
+        const double d = pl.d + n.dot(X_AQ.p);
+        const double da = n.dot(a) - d, db = n.dot(b) - d;
+        if (da > 0 && db > 0) {
+          t1 = -1.0;
+          break;
+        }
+        if (da <= 0 && db <= 0) continue;
+        const double t = da / (da - db);
+        if (da > 0) t0 = std::max(t0, t);
+        else t1 = std::min(t1, t);
+      }
+      if (t0 <= t1) {
+        out.push_back(a + t0 * (b - a));
+        out.push_back(a + t1 * (b - a));
+      }
+    }
+  }
+}
+
+Reference referenceOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
+  std::vector<Vec3> pts;
+  clippedEdgePoints(A, Pose3(), B, X_AB, pts);
+  clippedEdgePoints(B, X_AB, A, Pose3(), pts);
+  Reference r;
+  if (pts.size() < 4) return r;
+  try {
+    const ConvexPolyhedron O = makeConvexHull(pts, "reference");
+    r.volume = O.volume;
+    r.centroid = O.centroid;
+  } catch (const InvalidInput&) {
+  }
+  return r;
+}
+
+void expectMatchesReference(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                            const std::string& what) {
+  const Reference ref = referenceOverlap(A, B, X_AB);
+  const double size = std::max(A.size, B.size);
+  const double Vmin = std::min(A.volume, B.volume);
+  // As (A, B) and as (B, A), the second's results moved back into A.
+  const Overlap3 ab = computeOverlap3(A, B, X_AB);
+  const Overlap3 ba = computeOverlap3(B, A, X_AB.inverse());
+  for (const Overlap3* o : {&ab, &ba}) {
+    const bool swapped = o == &ba;
+    const std::string tag = what + (swapped ? " (B,A)" : " (A,B)");
+    if (ref.volume <= 1e-9 * Vmin) {
+      EXPECT_LE(o->volume, 1e-9 * Vmin) << tag;
+      continue;
+    }
+    ASSERT_TRUE(o->overlapping) << tag;
+    EXPECT_NEAR(o->volume, ref.volume, 1e-9 * ref.volume) << tag;
+    const Vec3 c = swapped ? Vec3(X_AB * o->p_AC_A) : o->p_AC_A;
+    EXPECT_LE((c - ref.centroid).norm(), 1e-9 * size) << tag;
+    EXPECT_LE((o->S_A + o->S_B).norm(), 1e-11 * (o->area_A + o->area_B)) << tag;
+  }
+}
+
+TEST(Overlap3DLarge, CylindersAndBigHullsMatchTheUnculledReference) {
+  std::mt19937 rng(64);
+  const ConvexPolyhedron C1 = cylinderHull(64, 0.4, 0.3, 0.0);
+  const ConvexPolyhedron C2 = cylinderHull(64, 1.0 / 3, 0.35, 0.02);
+  const ConvexPolyhedron H1 = randomHull(rng, 500, Vec3(1.0, 0.8, 0.6));
+  const ConvexPolyhedron H2 = randomHull(rng, 500, Vec3(0.7, 0.9, 0.5));
+  ASSERT_GT(C1.numFaces(), 64);  // past the small bodies' path
+  ASSERT_GT(H1.numFaces(), 900);
+  const std::pair<const ConvexPolyhedron*, const ConvexPolyhedron*> pairs[] = {
+      {&C1, &C2}, {&H1, &H2}, {&C1, &H2}};
+  int trial = 0;
+  for (const auto& [A, B] : pairs) {
+    for (const double frac : {3e-3, 3e-2, 0.3}) {
+      const Pose3 X_AB = overlappingPose(rng, *A, *B, 0.7 * frac, 1.3 * frac);
+      expectMatchesReference(*A, *B, X_AB, "trial " + std::to_string(trial++));
+    }
+  }
+}
+
+// Moving B away from A through first touch: every step agrees with the reference, including
+// the apart steps whose bounds still overlap (the culled pass must report nothing there).
+TEST(Overlap3DLarge, ApproachThroughFirstTouch) {
+  std::mt19937 rng(65);
+  const ConvexPolyhedron A = randomHull(rng, 300, Vec3(1.0, 0.8, 0.6));
+  const ConvexPolyhedron B = cylinderHull(48, 0.4, 0.3, 0.1);
+  // Five trials: with this seed the fourth meets a step where the culled pass has no witness
+  // and the unculled pass decides.
+  for (int trial = 0; trial < 5; ++trial) {
+    const Pose3 X0 = overlappingPose(rng, A, B, 0.05, 0.1);
+    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
+    for (int step = 0; step < 12; ++step) {
+      const Pose3 X(X0.R, X0.p + 0.02 * step * u);
+      expectMatchesReference(A, B, X, "trial " + std::to_string(trial) + " step " + std::to_string(step));
+    }
+  }
+}
+
+TEST(Overlap3DLarge, FiniteDifferencesOnLargeBodies) {
+  std::mt19937 rng(66);
+  const ConvexPolyhedron A = cylinderHull(64, 0.4, 0.3, 0.0);
+  const ConvexPolyhedron B = randomHull(rng, 400, Vec3(0.6, 0.5, 0.45));
+  for (int trial = 0; trial < 4; ++trial) {
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.02, 0.1);
+    const Overlap3 o = computeOverlap3(A, B, X_AB);
+    ASSERT_TRUE(o.overlapping) << trial;
+    const double h = 1e-6;
+    Vec3 gx, gt;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 e = Vec3::Unit(k) * h;
+      gx[k] = (volumeAfterMovingA(A, B, X_AB, e, Vec3::Zero()) -
+               volumeAfterMovingA(A, B, X_AB, -e, Vec3::Zero())) / (2 * h);
+      gt[k] = (volumeAfterMovingA(A, B, X_AB, Vec3::Zero(), e) -
+               volumeAfterMovingA(A, B, X_AB, Vec3::Zero(), -e)) / (2 * h);
+    }
+    const double scale = o.S_A.norm() + 1e-3 * o.area_A;
+    EXPECT_LE((gx - o.S_A).norm(), 1e-5 * scale) << trial;
+    EXPECT_LE((gt - o.M_A).norm(), 1e-5 * (o.M_A.norm() + scale)) << trial;
+  }
+}
+
+// Edge case 3b: a small body deep inside a large one, no face of the large one near it (the
+// culled face list is empty), and the same small body just outside.
+TEST(Overlap3DLarge, SmallBodyDeepInsideOrJustOutsideALargeOne) {
+  std::mt19937 rng(67);
+  const ConvexPolyhedron big = randomHull(rng, 400, Vec3(1.0, 0.9, 0.8));
+  const ConvexPolyhedron small = makeBox(Vec3(0.05, 1.0 / 30, 0.04));
+  const Pose3 inside(rotationAbout(Vec3(1, 2, 3), 0.7), Vec3(0.1, -0.05, 0.08));
+  for (const Overlap3& o :
+       {computeOverlap3(big, small, inside), computeOverlap3(small, big, inside.inverse())}) {
+    EXPECT_TRUE(o.overlapping);
+    EXPECT_TRUE(o.contained);
+    EXPECT_NEAR(o.volume, small.volume, 1e-12 * small.volume);
+    EXPECT_LE(o.S_B.norm(), 1e-12);
+  }
+  // Inside the big body's bounds but outside the body: beyond the big hull's support point
+  // along a diagonal, within its bounding box.
+  const Vec3 dir = Vec3(1, 1, 1).normalized();
+  double support = -1e300;
+  for (const Vec3& v : big.vertices) support = std::max(support, dir.dot(v));
+  const Pose3 outside(Mat3::Identity(), (support + 0.1) * dir);
+  EXPECT_FALSE(computeOverlap3(big, small, outside).overlapping);
+  EXPECT_FALSE(computeOverlap3(small, big, outside.inverse()).overlapping);
+  expectMatchesReference(big, small, outside, "outside");
 }
 
 }  // namespace

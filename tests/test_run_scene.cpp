@@ -337,7 +337,7 @@ TEST(RunSceneCornerImpact, MomentumAngularMomentumAndEnergyAreConserved) {
 TEST(RunSceneExamples, EverySceneRunsWithEveryMethod) {
   const std::vector<std::string> expected = {"box_drop.json", "tower10.json", "corner_impact.json",
                                              "incline.json",  "hulls.json",   "compound_l.json",
-                                             "planar_2d.json"};
+                                             "planar_2d.json", "shapes.json"};
   for (const std::string& name : expected) EXPECT_TRUE(fs::exists(scenePath(name))) << name;
   int scenes = 0;
   for (const auto& entry : fs::directory_iterator(SCENES_DIR)) {
@@ -373,7 +373,7 @@ TEST(RunSceneExamples, EverySceneRunsWithEveryMethod) {
                          ", wall " + std::to_string(num(r.summary["wall_seconds"])) + " s");
     }
   }
-  EXPECT_GE(scenes, 7);
+  EXPECT_GE(scenes, 8);
 }
 
 // What the examples show, beyond running: the tower stands, the slider slides and the
@@ -407,6 +407,56 @@ TEST(RunSceneExamples, OutcomesAreRight) {
       (v3(summaryBody(incline.summary, "slider")["position"]) - v3(scene["bodies"][1]["position"]))
           .norm();
   EXPECT_NEAR(s, 0.5 * a * t * t, 0.03 * 0.5 * a * t * t);
+}
+
+// Every round and smooth shape lands on the height field (none falls through the terrain or
+// the mesh) with every method; round bodies go on rolling over the bumps.
+TEST(RunSceneExamples, ShapesLandOnTheTerrain) {
+  for (const std::string& method : kMethods) {
+    SCOPED_TRACE(method);
+    const SceneRun r = runScene(scenePath("shapes.json"), "--method " + method);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(warningsOf(r.summary), "");
+    for (const char* id : {"ball", "drum", "pill", "cone", "egg"}) {
+      const json& b = summaryBody(r.summary, id);
+      // On the terrain (its lowest point is -0.08, the start 0.45-0.5), rolling at most.
+      EXPECT_GT(v3(b["position"]).z(), -0.1) << id;
+      EXPECT_LT(v3(b["position"]).z(), 0.3) << id;
+      EXPECT_LT(v3(b["linear_velocity"]).norm(), 1.5) << id;
+    }
+  }
+}
+
+// Mesh and height-field bodies: static only, closed or height-field meshes only.
+TEST(RunSceneErrors, MeshBodiesAreStaticAndValid) {
+  // Written to a scratch directory: the mesh file is named by its full path.
+  auto load = [] {
+    json scene = loadScene("shapes.json");
+    scene["bodies"][1]["file"] = (fs::path(SCENES_DIR) / "meshes" / "l_shape.obj").string();
+    return scene;
+  };
+  json scene = load();
+  SceneRun r = runDoc(scene, "");
+  EXPECT_EQ(r.status, 0) << r.err;
+  scene["bodies"][0]["mass"] = 2.0;
+  r = runDoc(scene, "");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bodies[0].mass"), std::string::npos) << r.err;
+  scene = load();
+  scene["bodies"][1]["file"] = "no_such_file.obj";
+  r = runDoc(scene, "");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no_such_file.obj"), std::string::npos) << r.err;
+  scene = load();
+  scene["bodies"][0]["heights"][1] = {0.0, 0.1};
+  r = runDoc(scene, "");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bodies[0].heights[1]"), std::string::npos) << r.err;
+  scene = load();
+  scene["bodies"][3]["half_height"] = -0.1;
+  r = runDoc(scene, "");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bodies[3].half_height"), std::string::npos) << r.err;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -546,8 +596,8 @@ TEST(RunSceneErrors, BadScenesNameTheField) {
        },
        "bodies[1].position"},
       {[](json& s) { s["bodies"][1]["linear_velocity"] = 3; }, "bodies[1].linear_velocity"},
-      {[](json& s) { s["bodies"][1]["shape"] = "sphere"; },
-       "bodies[1].shape: unknown shape \"sphere\""},
+      {[](json& s) { s["bodies"][1]["shape"] = "torus"; },
+       "bodies[1].shape: unknown shape \"torus\""},
       {[](json& s) { s["bodies"][1]["shape"] = 7; }, "bodies[1].shape"},
       {[](json& s) {
          s["bodies"][1]["material"] = {{"restitution", 1.5}};
@@ -871,8 +921,10 @@ TEST(RunSceneWarnings, BodyWhollyInsideAnotherIsReported) {
 }
 
 TEST(RunSceneWarnings, BlowUpStopsWithStatusThree) {
+  // Undamped (restitution 1): the implicit dashpot would otherwise hold even this contact.
   json scene = loadScene("box_drop.json");
   scene["contact"]["potential"]["kn"] = 1e60;
+  scene["contact"]["restitution"] = 1.0;
   scene["dt"] = 1e-2;
   scene["steps"] = 500;
   const SceneRun r = runDoc(scene, "--method volume", true);

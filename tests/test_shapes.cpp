@@ -78,7 +78,7 @@ TEST(Hull, BadCloudsAreRefusedByName) {
   EXPECT_THROW(makeBox(Vec3(1, -2, 1)), InvalidInput);
   // Too many faces for the kernels' fixed scratch.
   std::mt19937 rng(2);
-  EXPECT_NE(refusal(testing::randomHullPoints(rng, 400, Vec3(1, 1, 1))).find("supported"), std::string::npos);
+  EXPECT_NE(refusal(testing::randomHullPoints(rng, 800, Vec3(1, 1, 1))).find("supported"), std::string::npos);
   // Faces that do not close.
   EXPECT_THROW(makePolyhedronFromFaces({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}}),
                InvalidInput);

@@ -209,11 +209,14 @@ TEST(Restitution, HeadOnImpactReproducesRequestedRestitution) {
 // 0.5, 0.8). This fails if that gets worse than documented.
 TEST(Restitution, HertzFaceImpactWithinDocumentedError) {
   const Potential hertz = hertzPotential(kKn * 0.04 * std::sqrt(0.04 * 1e-4) / (0.04 * std::sqrt(0.04)));
+  std::string rebounds;
   for (double e : {0.2, 0.5, 0.8, 1.0}) {
     const double got = measuredRestitution(e, true, hertz);
     EXPECT_GE(got, e - 0.01) << e;
     EXPECT_LE(got, e + 0.075) << e;
+    rebounds += std::to_string(got) + " ";
   }
+  RecordProperty("rebounds_for_0.2_0.5_0.8_1", rebounds);
 }
 
 // Damping never pulls: a fast separating contact gets no attractive normal force.
@@ -454,6 +457,8 @@ TEST(Coexistence, VolumePairBulletContactAndHinge) {
   def.restitution = 0.3;
   def.friction = 0.5;
   auto cw = install(W.world(), def);
+  // The ball keeps Bullet's own rigid contact.
+  cw->setBodyModel(ball, BodyModel::Bullet);
   int maxManifoldsWithPoints = 0;
   double maxHingeError = 0;
   for (int i = 0; i < 20000; ++i) {

@@ -1,12 +1,14 @@
 #include "contact_dynamics.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace bullet_ext {
 
-double effectiveStiffness(const Potential& potential, double V, double S) {
+double effectiveStiffness(const Potential& potential, double V, double S, bool curved) {
   if (!(V > 0) || !(S > 0)) return 0.0;
   const double k = potential.secondDerivative(V) * S * S;
+  if (curved) return std::max(k, 0.0) + potential.derivative(V) * S * S / (2 * V);
   if (k > 0) return k;
   return potential.derivative(V) * S * S / (2 * V);
 }
@@ -36,8 +38,9 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   const double wn = n.dot(wRel);
   const Vec3 wt = wRel - wn * n;
 
-  // Normal dashpot, implicit in the step: it acts on the normal velocity v' the conservative
-  // force leaves, v' = v_n + F_n dt / m_eff, and solves v'' = v' - (c dt / m_eff) v'', so
+  // Normal dashpot, implicit in the step: it acts on the normal velocity v' the step's forces
+  // leave, v' = v_n + a_n dt (a_n = F_n / m_eff when only this pair's force is known), and
+  // solves v'' = v' - (c dt / m_eff) v'', so
   //   F_d = -c v' / (1 + c dt / m_eff),
   // which never reverses the velocity it damps (an explicit dashpot with c dt > 2 m_eff, or
   // one fed the pre-step velocity across a force jump, puts energy in). For a resolved contact
@@ -45,7 +48,8 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   const double Fn = c.force_on_A.dot(n);
   const double cMax = p.dt > 0 ? mEff / p.dt : 0.0;
   const double cn = 2.0 * p.zeta * std::sqrt(k * mEff);
-  const double vPred = vn + Fn * invMassSum * p.dt;
+  const double an = std::isnan(p.normalAcceleration) ? Fn * invMassSum : p.normalAcceleration;
+  const double vPred = vn + an * p.dt;
   const double Fd = std::max(-cn * vPred / (1.0 + cn * p.dt * invMassSum), -Fn);
   const double FN = Fn + Fd;
   out.damping.force = Fd * n;  // at the contact point

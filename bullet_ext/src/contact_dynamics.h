@@ -20,6 +20,8 @@
 
 #include <bullet_ext/contact.h>
 
+#include <limits>
+
 namespace bullet_ext {
 
 struct PairState {
@@ -42,6 +44,11 @@ struct DissipationParams {
   double tangentialStiffnessRatio = 2.0 / 7.0;
   bool patch = true;
   double dt = 0.0;
+  // n·(a_A - a_B): the relative normal acceleration this step's forces give the bodies at
+  // the start of the step (this pair's conservative force, the other pairs', gravity and
+  // the user's). The implicit dashpot damps the velocity those forces are about to produce,
+  // so a body at rest under balanced forces feels none. NaN: this pair's force alone.
+  double normalAcceleration = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The non-conservative part of a pair's wrench, split by what it dissipates: a force at
@@ -65,10 +72,12 @@ struct PairWrench {
 // update: exactly the kinetic energy it removes, since ΔK = F·(v_n + v_{n+1})/2 dt.
 double power(const Dissipative& d, const Vec3& point, const BodyMotion& A, const BodyMotion& B);
 
-// The effective normal stiffness dF/dd of a contact: φ''(V) S² for potentials whose φ''
-// is positive; for the linear potential, whose face contact has none, the geometric part
-// φ'(V) S²/(2V) (exact for an edge-on wedge).
-double effectiveStiffness(const Potential& potential, double volume, double areaVector);
+// The effective normal stiffness dF/dd of a contact, dF/dd = φ''(V) S² + φ'(V) dS/dd.
+// Flat faces: φ''(V) S² for potentials whose φ'' is positive; for the linear potential,
+// whose face contact has none, the geometric part φ'(V) S²/(2V) (exact for an edge-on
+// wedge). Curved contacts (a sphere's cap or lens, S ≈ 2πR d, V ≈ πR d²): both terms, the
+// geometric one being φ'(V) S²/(2V) ≈ φ'(V) dS/dd.
+double effectiveStiffness(const Potential& potential, double volume, double areaVector, bool curved = false);
 
 PairWrench dissipativeWrench(const Contact3& contact, double stiffness, const BodyMotion& A,
                              const BodyMotion& B, const DissipationParams& params, PairState& state);

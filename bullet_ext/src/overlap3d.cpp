@@ -1,41 +1,31 @@
 // The 3D overlap kernel: clip each body's faces by the other's half-spaces and integrate.
 #include <bullet_ext/overlap3d.h>
 
-#include "inside_rules.h"
-
 #include <algorithm>
 #include <cstdint>
+#include <utility>
+
+#include "inside_rules.h"
 
 namespace bullet_ext {
 namespace {
 
-// A clipped face gains at most one vertex per clipping plane.
-constexpr int kMaxClipVertices = kMaxFaceVertices + kMaxPolyhedronFaces + 1;
-constexpr int kMaskWords = (kMaxPolyhedronFaces + 63) / 64;
-
-// One bit per face plane of the other body: which planes a vertex lies outside of.
-// Left uninitialised: the kernel zeroes only the entries it uses.
-struct PlaneMask {
-  uint64_t w[kMaskWords];
-  void clear() {
-    for (uint64_t& x : w) x = 0;
-  }
-  void set(int i) { w[i >> 6] |= uint64_t{1} << (i & 63); }
-  bool any() const {
-    for (uint64_t x : w)
-      if (x) return true;
-    return false;
-  }
+// A plane without default member values, so that scratch arrays of it cost nothing to make.
+struct RawPlane {
+  Vec3 n;
+  double d;
+  double signedDistance(const Vec3& x) const { return n.dot(x) - d; }
 };
 
-// Sutherland-Hodgman: the part of polygon `in` on the inside of `plane`.
+// Sutherland-Hodgman: the part of polygon `in` on the inside of `plane`, at most `cap` vertices
+// (a convex polygon gains at most one vertex per plane; the cap only guards round-off).
 template <class Plane, class Inside>
-int clipByPlane(const Vec3* in, int n, Vec3* out, const Plane& plane, Inside inside) {
+int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside) {
   int m = 0;
   Vec3 prev = in[n - 1];
   double dPrev = plane.signedDistance(prev);
   bool inPrev = inside(dPrev);
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < n && m + 2 <= cap; ++i) {
     const Vec3& cur = in[i];
     const double dCur = plane.signedDistance(cur);
     const bool inCur = inside(dCur);
@@ -59,7 +49,8 @@ int clipByPlane(const Vec3* in, int n, Vec3* out, const Plane& plane, Inside ins
 // lies 3/4 of the way from the apex to the base centroid.
 struct SideSums {
   Vec3 S = Vec3::Zero();
-  Vec3 M = Vec3::Zero();  // about ref
+  Vec3 M = Vec3::Zero();   // about ref
+  Vec3 ac = Vec3::Zero();  // Σ a c' (area-weighted centroid relative to ref)
   double area = 0.0;
 };
 
@@ -74,19 +65,23 @@ struct Integrator {
       ref = poly[0];
       haveRef = true;
     }
-    // Fan triangulation from the first vertex: area and area-weighted centroid.
+    // Fan triangulation from the first vertex: area and area-weighted centroid, a c' =
+    // Σ a_t (v0 + (e1 + e2)/3) = a v0 + Σ a_t (e1 + e2) / 3.
     const Vec3 v0 = poly[0] - ref;
     double a = 0.0;
-    Vec3 ac = Vec3::Zero();  // a * c'
+    Vec3 ae = Vec3::Zero();  // Σ a_t (e1 + e2)
+    Vec3 e1 = poly[1] - poly[0];
     for (int i = 1; i + 1 < m; ++i) {
-      const Vec3 e1 = poly[i] - poly[0];
       const Vec3 e2 = poly[i + 1] - poly[0];
       const double at = 0.5 * n.dot(e1.cross(e2));
       a += at;
-      ac += at * (v0 + (e1 + e2) / 3.0);
+      ae += at * (e1 + e2);
+      e1 = e2;
     }
+    const Vec3 ac = a * v0 + ae * (1.0 / 3.0);  // a * c'
     side.S += a * n;
     side.M += ac.cross(n);
+    side.ac += ac;
     side.area += a;
     if (volume) {
       const double h = n.dot(v0);
@@ -94,61 +89,6 @@ struct Integrator {
       firstMoment += (h / 4.0) * ac;
     }
   }
-};
-
-// Clip every face of P (vertices already in A's frame) by the planes of the other body that
-// its vertices lie outside of, and integrate what survives.
-template <class FacePlane, class ClipPlane, class Inside>
-void clipFaces(const Vec3* verts, const ConvexPolyhedron& P, const FacePlane* facePlanes,
-               const PlaneMask* outside, const ClipPlane* clipPlanes, Inside inside,
-               Integrator& integ, SideSums& side, bool volume) {
-  Vec3 bufA[kMaxClipVertices];
-  Vec3 bufB[kMaxClipVertices];
-  for (int f = 0; f < P.numFaces(); ++f) {
-    const int* idx = P.face(f);
-    const int nv = P.faceSize(f);
-    // Which planes cut this face; a plane with every vertex outside removes it whole.
-    PlaneMask any, all;
-    for (int w = 0; w < kMaskWords; ++w) {
-      any.w[w] = 0;
-      all.w[w] = ~uint64_t{0};
-    }
-    for (int i = 0; i < nv; ++i) {
-      for (int w = 0; w < kMaskWords; ++w) {
-        any.w[w] |= outside[idx[i]].w[w];
-        all.w[w] &= outside[idx[i]].w[w];
-      }
-    }
-    if (all.any()) continue;
-    Vec3* cur = bufA;
-    Vec3* next = bufB;
-    for (int i = 0; i < nv; ++i) cur[i] = verts[idx[i]];
-    int n = nv;
-    for (int w = 0; w < kMaskWords && n >= 3; ++w) {
-      uint64_t bits = any.w[w];
-      while (bits && n >= 3) {
-        const int k = (w << 6) + __builtin_ctzll(bits);
-        bits &= bits - 1;
-        n = clipByPlane(cur, n, next, clipPlanes[k], inside);
-        std::swap(cur, next);
-      }
-    }
-    if (n >= 3) integ.add(cur, n, facePlanes[f].n, side, volume);
-  }
-}
-
-// A plane without default member values, so that scratch arrays of it cost nothing to make.
-struct RawPlane {
-  Vec3 n;
-  double d;
-  double signedDistance(const Vec3& x) const { return n.dot(x) - d; }
-};
-
-struct Frames {
-  Vec3 vB[kMaxPolyhedronVertices];   // B's vertices in A
-  RawPlane pB[kMaxPolyhedronFaces];  // B's planes in A
-  PlaneMask outA[kMaxPolyhedronVertices];  // A's vertices outside B's planes (rule A)
-  PlaneMask outB[kMaxPolyhedronVertices];  // B's vertices outside A's planes (rule B)
 };
 
 // The bodies' bounding boxes (each in its own frame) as oriented boxes: the 15 axes of the
@@ -182,119 +122,36 @@ bool boundingBoxesApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
   return false;
 }
 
-// Steps 1-3: bounding spheres and boxes, B in A's frame, and the face planes of both bodies
-// as separating axes (which also fills the outside masks the clipping reads).
-bool separatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                     double tol, Frames& fr) {
+// Steps 1-2: bounding spheres, then bounding boxes.
+bool boundsApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
   const Vec3 c = X_AB * B.boundingCenter - A.boundingCenter;
   const double r = A.boundingRadius + B.boundingRadius;
   if (c.squaredNorm() >= r * r) return true;
-  if (boundingBoxesApart(A, B, X_AB)) return true;
-
-  const int nvA = A.numVertices(), nvB = B.numVertices();
-  for (int j = 0; j < nvB; ++j) {
-    fr.vB[j] = X_AB * B.vertices[j];
-    fr.outB[j].clear();
-  }
-  for (int i = 0; i < nvA; ++i) fr.outA[i].clear();
-  for (int k = 0; k < B.numFaces(); ++k) {
-    fr.pB[k].n = X_AB.R * B.planes[k].n;
-    fr.pB[k].d = B.planes[k].d + fr.pB[k].n.dot(X_AB.p);
-  }
-  // A's planes against B's vertices: B wholly on or outside one of them separates.
-  for (int i = 0; i < A.numFaces(); ++i) {
-    const Plane3& pl = A.planes[i];
-    bool allOut = true;
-    for (int j = 0; j < nvB; ++j) {
-      if (pl.signedDistance(fr.vB[j]) >= -tol) {
-        fr.outB[j].set(i);
-      } else {
-        allOut = false;
-      }
-    }
-    if (allOut) return true;
-  }
-  // B's planes against A's vertices.
-  for (int k = 0; k < B.numFaces(); ++k) {
-    const RawPlane& pl = fr.pB[k];
-    bool allOut = true;
-    for (int i = 0; i < nvA; ++i) {
-      const double d = pl.signedDistance(A.vertices[i]);
-      if (d > tol) fr.outA[i].set(k);
-      if (d < -tol) allOut = false;
-    }
-    if (allOut) return true;
-  }
-  return false;
+  return boundingBoxesApart(A, B, X_AB);
 }
 
-}  // namespace
+// x strictly inside every face plane of P (by more than tol).
+bool strictlyInside(const ConvexPolyhedron& P, const Vec3& x_P, double tol) {
+  for (const Plane3& pl : P.planes)
+    if (!(pl.signedDistance(x_P) < -tol)) return false;
+  return true;
+}
 
-Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane,
-                                  const OverlapQuery3& query) {
+// Does the ball (c, r) meet X = P's bounding box ∩ P's bounding sphere (P's frame)? Conservative:
+// true whenever it meets both, which it does when it meets X.
+bool ballMeetsBounds(const Vec3& c, double r, const ConvexPolyhedron& P) {
+  const Vec3 rel = c - P.boundingCenter;
+  const double R = r + P.boundingRadius;
+  if (rel.squaredNorm() > R * R) return false;
+  const Vec3 out = (rel.cwiseAbs() - P.boxHalfExtents).cwiseMax(0.0);
+  return out.squaredNorm() <= r * r;
+}
+
+// Results about A's origin, or nothing for a touching pair (edge case 1).
+Overlap3 finishOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                       const OverlapQuery3& query, const Integrator& integ, const SideSums& sideA,
+                       const SideSums& sideB) {
   Overlap3 out;
-  const double tol = kPlaneTolerance * A.size;
-  // Cheap reject: the bounding sphere lies outside the half-space.
-  if (plane.signedDistance(A.boundingCenter) >= A.boundingRadius) return out;
-  // Vertices outside (rule A); none inside means no overlap, none outside means contained.
-  PlaneMask outside[kMaxPolyhedronVertices];
-  bool anyInside = false, anyOutside = false;
-  for (int i = 0; i < A.numVertices(); ++i) {
-    const double d = plane.signedDistance(A.vertices[i]);
-    outside[i].clear();
-    if (d > tol) {
-      outside[i].set(0);
-      anyOutside = true;
-    }
-    if (d < -tol) anyInside = true;
-  }
-  if (!anyInside) return out;
-  const RawPlane clip[1] = {{plane.n, plane.d}};
-  Integrator integ;
-  integ.haveRef = true;
-  integ.ref = A.centroid - plane.n * plane.signedDistance(A.centroid);  // on the plane
-  SideSums sideA;
-  clipFaces(A.vertices.data(), A, A.planes.data(), outside, clip, InsideA{tol}, integ, sideA,
-            query.volume);
-  if (query.volume) {
-    if (!(integ.V > kTouchingVolume * A.volume)) return out;
-    out.volume = integ.V;
-    out.p_AC_A = integ.ref + integ.firstMoment / integ.V;
-  }
-  out.overlapping = true;
-  out.contained = !anyOutside;
-  out.S_A = sideA.S;
-  out.M_A = integ.ref.cross(sideA.S) + sideA.M;
-  out.S_B = -out.S_A;
-  out.M_B = -out.M_A;
-  out.area_A = sideA.area;
-  out.area_B = out.S_B.norm();  // the section is planar: its area is |S_B|
-  if (out.contained) out.S_A = out.S_B = out.M_A = out.M_B = Vec3::Zero();
-  return out;
-}
-
-bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
-  Frames fr;
-  return separatedOrFill(A, B, X_AB, kPlaneTolerance * std::max(A.size, B.size), fr);
-}
-
-Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                         const OverlapQuery3& query) {
-  Overlap3 out;
-  const double tol = kPlaneTolerance * std::max(A.size, B.size);
-  Frames fr;
-  if (separatedOrFill(A, B, X_AB, tol, fr)) return out;
-
-  // Step 4: clip. G_A only when the volume is wanted (edge case 5).
-  Integrator integ;
-  SideSums sideA, sideB;
-  if (query.volume) {
-    clipFaces(A.vertices.data(), A, A.planes.data(), fr.outA, fr.pB, InsideA{tol}, integ, sideA,
-              true);
-  }
-  clipFaces(fr.vB, B, fr.pB, fr.outB, A.planes.data(), InsideB{tol}, integ, sideB, query.volume);
-
-  // Step 5: results about A's origin.
   if (query.volume) {
     if (!(integ.V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
     out.volume = integ.V;
@@ -317,6 +174,509 @@ Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, c
     out.M_A = -out.M_B;
   }
   return out;
+}
+
+// The listed faces of one body, packed for the pair loops: ball centre and radius, plane, all in
+// A's frame.
+template <int MaxF>
+struct PackedFaces {
+  int count;
+  double cx[MaxF], cy[MaxF], cz[MaxF], r[MaxF], nx[MaxF], ny[MaxF], nz[MaxF], d[MaxF];
+  void push(const Vec3& c, double radius, const Vec3& n, double offset) {
+    cx[count] = c.x();
+    cy[count] = c.y();
+    cz[count] = c.z();
+    r[count] = radius;
+    nx[count] = n.x();
+    ny[count] = n.y();
+    nz[count] = n.z();
+    d[count] = offset;
+    ++count;
+  }
+  double distance(int k, const Vec3& x) const {
+    return nx[k] * x.x() + ny[k] * x.y() + nz[k] * x.z() - d[k];
+  }
+  RawPlane plane(int k) const { return {Vec3(nx[k], ny[k], nz[k]), d[k]}; }
+};
+
+// Scratch of the culled pass, one per thread, sized by the capacity limits of polyhedron.h:
+// about 300 KiB, too much for the stacks of some worker threads, and the kernel may not
+// allocate. B's vertices are moved into A lazily, only those of faces near A.
+struct LargeScratch {
+  static constexpr int kMaxClip = kMaxFaceVertices + kMaxPolyhedronFaces + 1;
+  int listA[kMaxPolyhedronFaces];  // A's faces that may meet B's bounds
+  int listB[kMaxPolyhedronFaces];  // B's faces that may meet A's bounds
+  int cut[kMaxPolyhedronFaces];    // faces near the face being clipped, then the planes cutting it
+  PackedFaces<kMaxPolyhedronFaces> qA, qB;  // the listed faces, in A
+  Vec3 cB[kMaxPolyhedronFaces];             // B's face centres in A (of listed faces)
+  Vec3 nB[kMaxPolyhedronFaces];             // B's face normals in A (of listed faces)
+  Vec3 vB[kMaxPolyhedronVertices];          // B's vertices in A
+  uint32_t stamp[kMaxPolyhedronVertices];   // vB[j] is valid when stamp[j] == generation
+  uint32_t generation;
+  Vec3 bufA[kMaxClip], bufB[kMaxClip];
+};
+
+// The small bodies' path (below): at most 64 faces, 128 vertices and 64 vertices per face.
+constexpr int kSmallFaces = 64;
+constexpr int kSmallVertices = 128;
+
+bool isSmall(const ConvexPolyhedron& P) {
+  return P.numFaces() <= kSmallFaces && P.numVertices() <= kSmallVertices &&
+         P.maxFaceSize <= kSmallFaces;
+}
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Margin of the locality tests, relative to the larger body size: far above round-off and the
+// plane tolerance, so that a face left out is well clear of the region it was tested against.
+constexpr double kCullPad = 1e-6;
+
+// Clip one face (bounding ball c, r) by the other body's listed faces Q and integrate it. By the
+// locality argument with X = the face's ball, when the other body meets the ball only the
+// planes of Q's faces whose balls meet it matter: of those, one with the ball wholly inside
+// leaves the face alone, one with it wholly outside removes the face, the others clip it. A
+// polygon that survives is checked against every plane of Q: its vertex mean lies in the ball,
+// so if it satisfies them the other body meets the ball and the polygon is exact; if not, the
+// body misses the ball, the face has no part inside it and is dropped.
+template <class Vertex, class Inside, class Packed>
+void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, const Vec3& normal,
+              const Packed& Q, Inside inside, LargeScratch& s, Integrator& integ, SideSums& side,
+              bool volume) {
+  // The faces of Q whose balls meet this one (written branch-free: the test is unpredictable).
+  int nNear = 0;
+  for (int k = 0; k < Q.count; ++k) {
+    const double dx = Q.cx[k] - c.x(), dy = Q.cy[k] - c.y(), dz = Q.cz[k] - c.z();
+    const double rr = r + Q.r[k];
+    s.cut[nNear] = k;
+    nNear += dx * dx + dy * dy + dz * dz <= rr * rr ? 1 : 0;
+  }
+  int nc = 0;
+  for (int i = 0; i < nNear; ++i) {
+    const int k = s.cut[i];
+    const double d = Q.distance(k, c);
+    if (inside(d + r)) continue;
+    if (!inside(d - r)) return;
+    s.cut[nc++] = k;
+  }
+  Vec3* cur = s.bufA;
+  Vec3* next = s.bufB;
+  for (int i = 0; i < nv; ++i) cur[i] = vertex(idx[i]);
+  int n = nv;
+  for (int i = 0; i < nc && n >= 3; ++i) {
+    n = clipByPlane(cur, n, next, LargeScratch::kMaxClip, Q.plane(s.cut[i]), inside);
+    std::swap(cur, next);
+  }
+  if (n < 3) return;
+  if (nNear < Q.count) {
+    Vec3 mean = Vec3::Zero();
+    for (int i = 0; i < n; ++i) mean += cur[i];
+    mean /= n;
+    bool in = true;
+    for (int k = 0; k < Q.count; ++k) in = in && inside(Q.distance(k, mean));
+    if (!in) return;
+  }
+  integ.add(cur, n, normal, side, volume);
+}
+
+// Steps 3-5 (overlap3d.h) for large bodies: locality, clipping, integration and the witness.
+// With cull false every face of each body is clipped by every plane of the other (the reference
+// the culled pass falls back to).
+Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                        const OverlapQuery3& query, double tol, LargeScratch& s, bool cull) {
+  Overlap3 out;
+  const Mat3& R = X_AB.R;
+  const Mat3 Rt = R.transpose();
+  const Vec3 p_BAo = -(Rt * X_AB.p);  // A's origin in B
+  const double pad = kCullPad * std::max(A.size, B.size);
+  if (++s.generation == 0) {
+    std::fill(s.stamp, s.stamp + kMaxPolyhedronVertices, 0u);
+    s.generation = 1;
+  }
+  auto vertexA = [&](int i) -> const Vec3& { return A.vertices[i]; };
+  auto vertexB = [&](int j) -> const Vec3& {
+    if (s.stamp[j] != s.generation) {
+      s.stamp[j] = s.generation;
+      s.vB[j] = X_AB * B.vertices[j];
+    }
+    return s.vB[j];
+  };
+
+  // Step 3, locality: X_A = A's bounding sphere ∩ bounding box is convex and holds A.
+  // When B meets X_A, a point of X_A lies in B iff it satisfies the planes of B's faces that
+  // meet X_A (from a point z of B ∩ X_A, the segment to a point y of X_A outside B stays in X_A
+  // and leaves B through such a face, whose plane y is outside of). So A's faces need clipping
+  // only by the planes of B's faces whose balls meet X_A, and only B's faces whose balls meet
+  // X_A can be part of ∂O; the same with A and B swapped.
+  int nB = 0;
+  for (int g = 0; g < B.numFaces(); ++g) {
+    const Vec3 c = X_AB * B.faceCenter[g];
+    if (cull && !ballMeetsBounds(c, B.faceRadius[g] + pad, A)) continue;
+    s.cB[g] = c;
+    s.listB[nB++] = g;
+  }
+  int nA = 0;
+  for (int f = 0; f < A.numFaces(); ++f) {
+    if (cull && !ballMeetsBounds(Rt * A.faceCenter[f] + p_BAo, A.faceRadius[f] + pad, B)) continue;
+    s.listA[nA++] = f;
+  }
+  // Both lists packed.
+  s.qB.count = s.qA.count = 0;
+  for (int i = 0; i < nB; ++i) {
+    const int g = s.listB[i];
+    const Vec3 n = R * B.planes[g].n;
+    s.nB[g] = n;
+    s.qB.push(s.cB[g], B.faceRadius[g], n, B.planes[g].d + n.dot(X_AB.p));
+  }
+  for (int i = 0; i < nA; ++i) {
+    const int f = s.listA[i];
+    s.qA.push(A.faceCenter[f], A.faceRadius[f], A.planes[f].n, A.planes[f].d);
+  }
+  // Edge case 3b: no face of B near A means A lies inside B or apart from it, and one vertex
+  // tells which; the same for B. Either way the listed faces are then exact.
+  bool proven = !cull;
+  if (nA == 0 || nB == 0) {
+    if (nA == 0 && nB == 0) return out;
+    const bool inside = nB == 0 ? strictlyInside(B, Rt * A.vertices[0] + p_BAo, 0.0)
+                                : strictlyInside(A, X_AB * B.vertices[0], 0.0);
+    if (!inside) return out;
+    proven = true;
+  }
+
+  // Step 4: clip. G_A only when the volume is wanted (edge case 5).
+  Integrator integ;
+  SideSums sideA, sideB;
+  if (query.volume) {
+    for (int i = 0; i < nA; ++i) {
+      const int f = s.listA[i];
+      clipFace(vertexA, A.face(f), A.faceSize(f), A.faceCenter[f], A.faceRadius[f] + pad,
+               A.planes[f].n, s.qB, InsideA{tol}, s, integ, sideA, true);
+    }
+  }
+  for (int i = 0; i < nB; ++i) {
+    const int g = s.listB[i];
+    clipFace(vertexB, B.face(g), B.faceSize(g), s.cB[g], B.faceRadius[g] + pad, s.nB[g], s.qA,
+             InsideB{tol}, s, integ, sideB, query.volume);
+  }
+
+  // Step 5, the witness: the culled sums are exact whenever A and B meet (then B meets X_A and
+  // A meets X_B). A point strictly inside both proves they meet. Without one: the exact centroid
+  // of a convex O lies at least w/4 inside it (w its least width) and V ≤ w π D² (D its
+  // diameter), so a volume above 8π D² tol (twice the bound, for round-off) whose centroid is
+  // not inside proves that the sums are not exact, hence that A and B are apart. Below it the
+  // unculled pass decides.
+  if (query.volume) {
+    if (!(integ.V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
+    const Vec3 c = integ.ref + integ.firstMoment / integ.V;
+    if (!proven && !(strictlyInside(A, c, tol) && strictlyInside(B, Rt * c + p_BAo, tol))) {
+      const double D = 2.0 * std::min(A.size, B.size);
+      if (integ.V > 8.0 * kPi * D * D * tol) return out;
+      return overlapClipped(A, B, X_AB, query, tol, s, false);
+    }
+  } else if (!proven &&
+             sideB.area > kTouchingVolume * std::min(A.size, B.size) * std::min(A.size, B.size)) {
+    // G_B lies on B, so its area centroid lies in B; inside A it proves that A meets B.
+    if (!strictlyInside(A, integ.ref + sideB.ac / sideB.area, tol)) {
+      return overlapClipped(A, B, X_AB, query, tol, s, false);
+    }
+  }
+  return finishOverlap(A, B, query, integ, sideA, sideB);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Small bodies (at most 64 faces each): every face plane of each body against every vertex of
+// the other, which is both the separating-plane early-out and, as one bit per plane and vertex,
+// the record of which planes can cut which face.
+struct SmallFrames {
+  Vec3 vB[kSmallVertices];        // B's vertices in A
+  RawPlane pB[kSmallFaces];       // B's planes in A
+  uint64_t outA[kSmallVertices];  // A's vertices outside B's planes (rule A)
+  uint64_t outB[kSmallVertices];  // B's vertices outside A's planes (rule B)
+  Vec3 bufA[2 * kSmallFaces + 1], bufB[2 * kSmallFaces + 1];
+};
+
+// Step 3: the face planes of both bodies as separating axes, filling the outside masks.
+bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                          double tol, SmallFrames& fr) {
+  const int nvA = A.numVertices(), nvB = B.numVertices();
+  for (int j = 0; j < nvB; ++j) {
+    fr.vB[j] = X_AB * B.vertices[j];
+    fr.outB[j] = 0;
+  }
+  for (int i = 0; i < nvA; ++i) fr.outA[i] = 0;
+  for (int k = 0; k < B.numFaces(); ++k) {
+    fr.pB[k].n = X_AB.R * B.planes[k].n;
+    fr.pB[k].d = B.planes[k].d + fr.pB[k].n.dot(X_AB.p);
+  }
+  // A's planes against B's vertices: B wholly on or outside one of them separates.
+  for (int i = 0; i < A.numFaces(); ++i) {
+    const Plane3& pl = A.planes[i];
+    const uint64_t bit = uint64_t{1} << i;
+    bool allOut = true;
+    for (int j = 0; j < nvB; ++j) {
+      if (pl.signedDistance(fr.vB[j]) >= -tol) {
+        fr.outB[j] |= bit;
+      } else {
+        allOut = false;
+      }
+    }
+    if (allOut) return true;
+  }
+  // B's planes against A's vertices.
+  for (int k = 0; k < B.numFaces(); ++k) {
+    const RawPlane& pl = fr.pB[k];
+    const uint64_t bit = uint64_t{1} << k;
+    bool allOut = true;
+    for (int i = 0; i < nvA; ++i) {
+      const double d = pl.signedDistance(A.vertices[i]);
+      if (d > tol) fr.outA[i] |= bit;
+      if (d < -tol) allOut = false;
+    }
+    if (allOut) return true;
+  }
+  return false;
+}
+
+// Step 4: clip every face of P (vertices already in A's frame) by the planes of the other body
+// that its vertices lie outside of, and integrate what survives.
+template <class FacePlane, class ClipPlane, class Inside>
+void smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, const FacePlane* facePlanes,
+                    const uint64_t* outside, const ClipPlane* clipPlanes, Inside inside,
+                    SmallFrames& fr, Integrator& integ, SideSums& side, bool volume) {
+  for (int f = 0; f < P.numFaces(); ++f) {
+    const int* idx = P.face(f);
+    const int nv = P.faceSize(f);
+    // Which planes cut this face; a plane with every vertex outside removes it whole.
+    uint64_t any = 0, all = ~uint64_t{0};
+    for (int i = 0; i < nv; ++i) {
+      any |= outside[idx[i]];
+      all &= outside[idx[i]];
+    }
+    if (all) continue;
+    Vec3* cur = fr.bufA;
+    Vec3* next = fr.bufB;
+    for (int i = 0; i < nv; ++i) cur[i] = verts[idx[i]];
+    int n = nv;
+    while (any && n >= 3) {
+      const int k = __builtin_ctzll(any);
+      any &= any - 1;
+      n = clipByPlane(cur, n, next, 2 * kSmallFaces + 1, clipPlanes[k], inside);
+      std::swap(cur, next);
+    }
+    if (n >= 3) integ.add(cur, n, facePlanes[f].n, side, volume);
+  }
+}
+
+// Steps 3-4 for two small bodies.
+Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                      const OverlapQuery3& query, double tol) {
+  Overlap3 out;
+  SmallFrames fr;
+  if (smallSeparatedOrFill(A, B, X_AB, tol, fr)) return out;
+  Integrator integ;
+  SideSums sideA, sideB;
+  if (query.volume) {
+    smallClipFaces(A.vertices.data(), A, A.planes.data(), fr.outA, fr.pB, InsideA{tol}, fr, integ,
+                   sideA, true);
+  }
+  smallClipFaces(fr.vB, B, fr.pB, fr.outB, A.planes.data(), InsideB{tol}, fr, integ, sideB,
+                 query.volume);
+  return finishOverlap(A, B, query, integ, sideA, sideB);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Two boxes (ConvexPolyhedron::isBox). In its own frame a box's face f (axis f/2, side f%2) has
+// the plane distance d = ±x_{f/2} - h_{f/2}, one subtraction. So each body's faces are clipped in
+// the other body's frame: B's faces in A by A's planes, A's faces in B by B's planes, with the
+// same inside rules as the general path. The sums of A's side, taken in B about the same
+// reference point, are rotated back into A (heights and areas do not change).
+struct BoxPlane {
+  int axis;
+  double sign, h;
+  double signedDistance(const Vec3& x) const { return sign * x[axis] - h; }
+};
+
+BoxPlane boxPlane(int f, const Vec3& h) {
+  return {f >> 1, (f & 1) ? 1.0 : -1.0, h[f >> 1]};
+}
+
+// Bit f set when v lies outside box face f by the rule `inside`.
+template <class Inside>
+uint32_t boxOutsideMask(const Vec3& v, const Vec3& h, Inside inside) {
+  uint32_t m = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!inside(-v[i] - h[i])) m |= 1u << (2 * i);
+    if (!inside(v[i] - h[i])) m |= 2u << (2 * i);
+  }
+  return m;
+}
+
+// Clip the faces of box P (vertices v, in the other box Q's frame, with outside masks `out`
+// against Q's faces) by Q's planes and integrate them; R_QP turns P's face normals into Q.
+template <class Inside>
+void boxClipFaces(const ConvexPolyhedron& P, const Vec3* v, const uint32_t* out, const Mat3& R_QP,
+                  const Vec3& hQ, Inside inside, Integrator& integ, SideSums& side, bool volume) {
+  constexpr int kCap = 4 + 6 + 1;  // a quad gains at most one vertex per plane
+  Vec3 bufA[kCap], bufB[kCap];
+  for (int f = 0; f < 6; ++f) {
+    const int* idx = P.face(f);
+    uint32_t any = 0, all = 0x3f;
+    for (int i = 0; i < 4; ++i) {
+      any |= out[idx[i]];
+      all &= out[idx[i]];
+    }
+    if (all) continue;
+    Vec3* cur = bufA;
+    Vec3* next = bufB;
+    for (int i = 0; i < 4; ++i) cur[i] = v[idx[i]];
+    int n = 4;
+    while (any && n >= 3) {
+      const int k = __builtin_ctz(any);
+      any &= any - 1;
+      n = clipByPlane(cur, n, next, kCap, boxPlane(k, hQ), inside);
+      std::swap(cur, next);
+    }
+    if (n >= 3) {
+      const Vec3 normal = ((f & 1) ? 1.0 : -1.0) * R_QP.col(f >> 1);
+      integ.add(cur, n, normal, side, volume);
+    }
+  }
+}
+
+Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                       const OverlapQuery3& query, double tol) {
+  const Mat3& R = X_AB.R;
+  const Mat3 Rt = R.transpose();
+  const Vec3 p_BAo = -(Rt * X_AB.p);
+  const Vec3& hA = A.boxHalfExtents;
+  const Vec3& hB = B.boxHalfExtents;
+  // Each box's vertices in the other's frame, and which of the other's planes they lie outside.
+  Vec3 vB[8], vA[8];
+  uint32_t outB[8], outA[8];
+  uint32_t allB = 0x3f, allA = 0x3f;
+  // Vertex i is the centre ± the half axes by the bits of i (makeBox's order).
+  const Vec3 uB[3] = {R.col(0) * hB.x(), R.col(1) * hB.y(), R.col(2) * hB.z()};
+  const Vec3 uA[3] = {Rt.col(0) * hA.x(), Rt.col(1) * hA.y(), Rt.col(2) * hA.z()};
+  for (int i = 0; i < 8; ++i) {
+    vB[i] = X_AB.p + ((i & 1) ? uB[0] : Vec3(-uB[0])) + ((i & 2) ? uB[1] : Vec3(-uB[1])) +
+            ((i & 4) ? uB[2] : Vec3(-uB[2]));
+    vA[i] = p_BAo + ((i & 1) ? uA[0] : Vec3(-uA[0])) + ((i & 2) ? uA[1] : Vec3(-uA[1])) +
+            ((i & 4) ? uA[2] : Vec3(-uA[2]));
+    outB[i] = boxOutsideMask(vB[i], hA, InsideB{tol});
+    outA[i] = boxOutsideMask(vA[i], hB, InsideA{tol});
+    allB &= outB[i];
+    allA &= outA[i];
+  }
+  // One plane with the other box wholly outside: apart or touching.
+  if (allB || allA) return {};
+  Integrator integ;
+  SideSums sideA, sideB;
+  boxClipFaces(B, vB, outB, R, hA, InsideB{tol}, integ, sideB, query.volume);
+  if (query.volume) {
+    // A's side in B, about the same reference point.
+    Integrator integB;
+    SideSums sideA_B;
+    if (integ.haveRef) {
+      integB.haveRef = true;
+      integB.ref = Rt * integ.ref + p_BAo;
+    }
+    boxClipFaces(A, vA, outA, Rt, hB, InsideA{tol}, integB, sideA_B, true);
+    if (!integ.haveRef && integB.haveRef) {
+      integ.haveRef = true;
+      integ.ref = X_AB * integB.ref;
+    }
+    integ.V += integB.V;
+    integ.firstMoment += R * integB.firstMoment;
+    sideA.S = R * sideA_B.S;
+    sideA.M = R * sideA_B.M;
+    sideA.ac = R * sideA_B.ac;
+    sideA.area = sideA_B.area;
+  }
+  return finishOverlap(A, B, query, integ, sideA, sideB);
+}
+
+LargeScratch& largeScratch() {
+  static thread_local LargeScratch s;
+  return s;
+}
+
+}  // namespace
+
+Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane,
+                                  const OverlapQuery3& query) {
+  Overlap3 out;
+  const double tol = kPlaneTolerance * A.size;
+  // Cheap reject: the bounding sphere lies outside the half-space.
+  if (plane.signedDistance(A.boundingCenter) >= A.boundingRadius) return out;
+  // None of A's vertices inside means no overlap, none outside means contained.
+  bool anyInside = false, anyOutside = false;
+  for (const Vec3& v : A.vertices) {
+    const double d = plane.signedDistance(v);
+    anyOutside = anyOutside || d > tol;
+    anyInside = anyInside || d < -tol;
+  }
+  if (!anyInside) return out;
+  const InsideA inside{tol};
+  Integrator integ;
+  integ.haveRef = true;
+  integ.ref = A.centroid - plane.n * plane.signedDistance(A.centroid);  // on the plane
+  SideSums sideA;
+  // Each face clipped by the one plane: it gains at most one vertex.
+  Vec3 bufA[kMaxFaceVertices + 1], bufB[kMaxFaceVertices + 1];
+  for (int f = 0; f < A.numFaces(); ++f) {
+    const int* idx = A.face(f);
+    const int nv = A.faceSize(f);
+    for (int i = 0; i < nv; ++i) bufA[i] = A.vertices[idx[i]];
+    const int n = clipByPlane(bufA, nv, bufB, kMaxFaceVertices + 1, plane, inside);
+    if (n >= 3) integ.add(bufB, n, A.planes[f].n, sideA, query.volume);
+  }
+  if (query.volume) {
+    if (!(integ.V > kTouchingVolume * A.volume)) return out;
+    out.volume = integ.V;
+    out.p_AC_A = integ.ref + integ.firstMoment / integ.V;
+  }
+  out.overlapping = true;
+  out.contained = !anyOutside;
+  out.S_A = sideA.S;
+  out.M_A = integ.ref.cross(sideA.S) + sideA.M;
+  out.S_B = -out.S_A;
+  out.M_B = -out.M_A;
+  out.area_A = sideA.area;
+  out.area_B = out.S_B.norm();  // the section is planar: its area is |S_B|
+  if (out.contained) out.S_A = out.S_B = out.M_A = out.M_B = Vec3::Zero();
+  return out;
+}
+
+bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
+  if (boundsApart(A, B, X_AB)) return true;
+  // Step 3 of the early-out: every face plane of both bodies as a separating axis, the other
+  // body wholly on or outside it.
+  const double tol = kPlaneTolerance * std::max(A.size, B.size);
+  const Mat3 Rt = X_AB.R.transpose();
+  for (const Plane3& pl : A.planes) {
+    const Vec3 n_B = Rt * pl.n;  // the plane in B: n_B·x ≥ d - n·p
+    const double d = pl.d - pl.n.dot(X_AB.p);
+    bool allOut = true;
+    for (const Vec3& v : B.vertices) allOut = allOut && n_B.dot(v) - d >= -tol;
+    if (allOut) return true;
+  }
+  for (const Plane3& pl : B.planes) {
+    const Vec3 n = X_AB.R * pl.n;
+    const double d = pl.d + n.dot(X_AB.p);
+    bool allOut = true;
+    for (const Vec3& v : A.vertices) allOut = allOut && n.dot(v) - d >= -tol;
+    if (allOut) return true;
+  }
+  return false;
+}
+
+Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                         const OverlapQuery3& query) {
+  // Steps 1-2: bounding spheres and boxes.
+  if (boundsApart(A, B, X_AB)) return {};
+  const double tol = kPlaneTolerance * std::max(A.size, B.size);
+  if (A.isBox && B.isBox) return boxBoxOverlap(A, B, X_AB, query, tol);
+  if (isSmall(A) && isSmall(B)) return smallOverlap(A, B, X_AB, query, tol);
+  return overlapClipped(A, B, X_AB, query, tol, largeScratch(), true);
 }
 
 }  // namespace bullet_ext

@@ -113,7 +113,18 @@ void finish(ConvexPolyhedron& P, const std::string& what) {
                          std::to_string(kMaxFaceVertices) + " supported");
     }
   }
-  // Volume and centroid: cones from a vertex to every face, fanned into tetrahedra.
+  computeDerivedData(P);
+  const double extent = 2.0 * P.boxHalfExtents.norm();
+  if (!(P.volume > kCoplanarTolerance * extent * extent * extent)) {
+    throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
+  }
+}
+
+}  // namespace
+
+// Volume and centroid: cones from a vertex to every face, fanned into tetrahedra; then the
+// bounding box and sphere, and a bounding sphere per face centred on its vertex box.
+void computeDerivedData(ConvexPolyhedron& P) {
   const Vec3 o = P.vertices[0];
   double V = 0;
   Vec3 c = Vec3::Zero();
@@ -133,12 +144,8 @@ void finish(ConvexPolyhedron& P, const std::string& what) {
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  const double extent = (hi - lo).norm();
-  if (!(V > kCoplanarTolerance * extent * extent * extent)) {
-    throw InvalidInput(what + ": the points span no volume (they are coplanar, collinear or coincident)");
-  }
   P.volume = V;
-  P.centroid = o + c / V;
+  P.centroid = V > 0 ? Vec3(o + c / V) : o;
   P.boundingCenter = 0.5 * (lo + hi);
   P.boxHalfExtents = 0.5 * (hi - lo);
   P.boundingRadius = 0;
@@ -147,9 +154,24 @@ void finish(ConvexPolyhedron& P, const std::string& what) {
     P.boundingRadius = std::max(P.boundingRadius, (v - P.boundingCenter).norm());
     P.size = std::max(P.size, (v - P.centroid).norm());
   }
+  P.faceCenter.assign(P.planes.size(), Vec3::Zero());
+  P.faceRadius.assign(P.planes.size(), 0.0);
+  P.maxFaceSize = 0;
+  for (int f = 0; f < P.numFaces(); ++f) {
+    const int* idx = P.face(f);
+    Vec3 flo = P.vertices[idx[0]], fhi = flo;
+    for (int i = 1; i < P.faceSize(f); ++i) {
+      flo = flo.cwiseMin(P.vertices[idx[i]]);
+      fhi = fhi.cwiseMax(P.vertices[idx[i]]);
+    }
+    const Vec3 fc = 0.5 * (flo + fhi);
+    double r = 0.0;
+    for (int i = 0; i < P.faceSize(f); ++i) r = std::max(r, (P.vertices[idx[i]] - fc).norm());
+    P.faceCenter[f] = fc;
+    P.faceRadius[f] = r;
+    P.maxFaceSize = std::max(P.maxFaceSize, P.faceSize(f));
+  }
 }
-
-}  // namespace
 
 ConvexPolyhedron makePolyhedronFromFaces(const std::vector<Vec3>& vertices,
                                          const std::vector<std::vector<int>>& faces,
@@ -214,7 +236,9 @@ ConvexPolyhedron makeBox(const Vec3& h, const std::string& what) {
   // Faces -x, +x, -y, +y, -z, +z, counter-clockwise from outside.
   const std::vector<std::vector<int>> faces = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4},
                                                {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
-  return makePolyhedronFromFaces(v, faces, what);
+  ConvexPolyhedron P = makePolyhedronFromFaces(v, faces, what);
+  P.isBox = true;
+  return P;
 }
 
 ConvexPolyhedron makeConvexHull(const std::vector<Vec3>& points, const std::string& what) {

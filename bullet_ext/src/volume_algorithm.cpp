@@ -16,10 +16,12 @@ VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstru
       m_world(world),
       m_slot(world->newSlot()),
       m_swapped(swapped) {
-  if (world->def().method == ContactMethod::Penetration) {
+  const btCollisionObjectWrapper* a = swapped ? body1Wrap : body0Wrap;
+  const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
+  m_kind = world->pairKind(a->getCollisionObject(), a->getCollisionShape()->getShapeType(), b->getCollisionObject(),
+                           b->getCollisionShape()->getShapeType());
+  if (m_kind == PairKind::Manifold) {
     // Bullet's own algorithm for the pair, writing into the slot's private manifold.
-    const btCollisionObjectWrapper* a = swapped ? body1Wrap : body0Wrap;
-    const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
     m_slot->manifold = std::make_unique<btPersistentManifold>(
         a->getCollisionObject(), b->getCollisionObject(), 0, btScalar(0.02), btScalar(0.02));
     // Constructed here rather than through the default create functions, some of which
@@ -77,12 +79,7 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
     if (sb->kind == ShapeEntry::Kind::Plane) {
       const btVector3 n = X_WB.getBasis() * toBullet(sb->plane.n);
       const btScalar d = btScalar(sb->plane.d) + n.dot(X_WB.getOrigin());
-      const Vec3 c = sa->kind == ShapeEntry::Kind::Polygon
-                         ? Vec3(sa->polygon.boundingCenter.x(), sa->polygon.boundingCenter.y(), 0)
-                         : sa->polyhedron.boundingCenter;
-      const double r = sa->kind == ShapeEntry::Kind::Polygon ? sa->polygon.boundingRadius
-                                                             : sa->polyhedron.boundingRadius;
-      apart = n.dot(X_WA * toBullet(c)) - d >= r;
+      apart = n.dot(X_WA * toBullet(sa->boundingCenter())) - d >= sa->boundingRadius();
     } else if (sa->kind == ShapeEntry::Kind::Polygon) {
       const Vec2& ca = sa->polygon.boundingCenter;
       const Vec2& cb = sb->polygon.boundingCenter;
@@ -90,9 +87,8 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
       const double r = sa->polygon.boundingRadius + sb->polygon.boundingRadius;
       apart = d.x() * d.x() + d.y() * d.y() >= r * r;
     } else {
-      const btVector3 d = X_WA * toBullet(sa->polyhedron.boundingCenter) -
-                          X_WB * toBullet(sb->polyhedron.boundingCenter);
-      const double r = sa->polyhedron.boundingRadius + sb->polyhedron.boundingRadius;
+      const btVector3 d = X_WA * toBullet(sa->boundingCenter()) - X_WB * toBullet(sb->boundingCenter());
+      const double r = sa->boundingRadius() + sb->boundingRadius();
       apart = d.length2() >= r * r;
     }
     if (apart) {
@@ -102,7 +98,7 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
   }
   m_world->record({const_cast<btCollisionObject*>(a->getCollisionObject()),
                    const_cast<btCollisionObject*>(b->getCollisionObject()), sa, sb, X_WA, X_WB,
-                   m_slot, m_inner != nullptr});
+                   m_slot, m_kind});
 }
 
 btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorithm(
@@ -110,9 +106,10 @@ btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorit
     const btCollisionObjectWrapper* body1Wrap) {
   const btCollisionObject* o0 = body0Wrap->getCollisionObject();
   const btCollisionObject* o1 = body1Wrap->getCollisionObject();
-  // Pairs the user did not select, and pairs that need no response (sensors, ghosts), keep
-  // Bullet's algorithm.
-  if (!m_world->selects(o0, o1) || !ci.m_dispatcher1->needsResponse(o0, o1)) {
+  // Pairs the user did not select, pairs whose bodies asked for Bullet's model, and pairs that
+  // need no response (sensors, ghosts), keep Bullet's algorithm.
+  if (!m_world->selects(o0, o1) || m_world->pairModel(o0, o1) == BodyModel::Bullet ||
+      !ci.m_dispatcher1->needsResponse(o0, o1)) {
     return m_world
         ->defaultCreateFunc(body0Wrap->getCollisionShape()->getShapeType(),
                             body1Wrap->getCollisionShape()->getShapeType())

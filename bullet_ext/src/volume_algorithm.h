@@ -44,8 +44,9 @@ class VolumeContactAlgorithm : public btActivatingCollisionAlgorithm {
  private:
   ContactWorldImpl* m_world;
   PairSlot* m_slot;
-  btCollisionAlgorithm* m_inner = nullptr;  // penetration method: Bullet's own algorithm
+  btCollisionAlgorithm* m_inner = nullptr;  // PairKind::Manifold: Bullet's own algorithm
   bool m_swapped;
+  PairKind m_kind = PairKind::Volume;
 };
 
 }  // namespace bullet_ext

@@ -8,6 +8,10 @@
 #include <BulletCollision/CollisionShapes/btConvex2dShape.h>
 #include <BulletCollision/CollisionShapes/btConvexHullShape.h>
 #include <BulletCollision/CollisionShapes/btConvexPointCloudShape.h>
+#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
+#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+#include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
+#include <BulletCollision/CollisionShapes/btSphereShape.h>
 #include <BulletCollision/CollisionShapes/btStaticPlaneShape.h>
 #include <BulletDynamics/Dynamics/btDiscreteDynamicsWorld.h>
 #include <BulletDynamics/Dynamics/btRigidBody.h>
@@ -17,6 +21,11 @@
 #include <cmath>
 #include <sstream>
 
+#include <bullet_ext/bullet_mesh.h>
+#include <bullet_ext/bullet_smooth_shapes.h>
+#include <bullet_ext/sphere.h>
+
+#include "number_text.h"
 #include "volume_algorithm.h"
 #include "world_impl.h"
 
@@ -31,16 +40,15 @@ struct SolverOwnership : btDiscreteDynamicsWorld {
 bool& ownsSolver(btDiscreteDynamicsWorld& w) { return w.*(&SolverOwnership::m_ownsConstraintSolver); }
 
 // The shape types the volume model handles, and which of them are planar.
-constexpr int kSolidTypes[] = {BOX_SHAPE_PROXYTYPE, CONVEX_HULL_SHAPE_PROXYTYPE,
-                               CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE};
+constexpr int kSolidTypes[] = {BOX_SHAPE_PROXYTYPE,      CONVEX_HULL_SHAPE_PROXYTYPE, CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE,
+                               SPHERE_SHAPE_PROXYTYPE,   CYLINDER_SHAPE_PROXYTYPE,    CAPSULE_SHAPE_PROXYTYPE,
+                               CONE_SHAPE_PROXYTYPE,     MULTI_SPHERE_SHAPE_PROXYTYPE};
 constexpr int kPlanarTypes[] = {CONVEX_2D_SHAPE_PROXYTYPE, BOX_2D_SHAPE_PROXYTYPE};
+// Static meshes and height fields, the solids they bound (mesh_solid.h), against every
+// solid type.
+constexpr int kMeshTypes[] = {TRIANGLE_MESH_SHAPE_PROXYTYPE, TERRAIN_SHAPE_PROXYTYPE};
 
-std::string num(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
-}
+std::string num(double x) { return numberText(x, 17); }
 
 // 2D convex hull (counter-clockwise, collinear points dropped) of a planar point set.
 std::vector<Vec2> hull2d(std::vector<Vec2> p) {
@@ -72,6 +80,23 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
     case BOX_2D_SHAPE_PROXYTYPE:
       k.size = static_cast<const btBox2dShape*>(s)->getHalfExtentsWithMargin();
       break;
+    case SPHERE_SHAPE_PROXYTYPE:
+      k.size = btVector3(static_cast<const btSphereShape*>(s)->getRadius(), 0, 0);
+      break;
+    case CYLINDER_SHAPE_PROXYTYPE:
+    case CAPSULE_SHAPE_PROXYTYPE:
+    case CONE_SHAPE_PROXYTYPE: {
+      const auto* c = static_cast<const btConvexInternalShape*>(s);
+      k.size = c->getImplicitShapeDimensions();
+      k.extra = c->getMargin();
+      break;
+    }
+    case MULTI_SPHERE_SHAPE_PROXYTYPE: {
+      const auto* m = static_cast<const btMultiSphereShape*>(s);
+      k.extra = m->getSphereCount();
+      if (m->getSphereCount() > 0) k.size = m->getSpherePosition(0) + btVector3(m->getSphereRadius(0), 0, 0);
+      break;
+    }
     case CONVEX_HULL_SHAPE_PROXYTYPE: {
       const auto* h = static_cast<const btConvexHullShape*>(s);
       k.points = h->getUnscaledPoints();
@@ -86,6 +111,12 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
       if (c->getNumPoints() > 0) k.size = c->getUnscaledPoints()[0];
       break;
     }
+    case TRIANGLE_MESH_SHAPE_PROXYTYPE:
+      k.points = static_cast<const btBvhTriangleMeshShape*>(s)->getMeshInterface();
+      break;
+    case TERRAIN_SHAPE_PROXYTYPE:
+      k.points = s;
+      break;
     case STATIC_PLANE_PROXYTYPE: {
       const auto* p = static_cast<const btStaticPlaneShape*>(s);
       k.size = p->getPlaneNormal();
@@ -108,17 +139,41 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
   return k;
 }
 
-ShapeEntry buildShape(const btCollisionShape* s) {
+ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
   ShapeEntry e;
   e.key = keyOf(s);
   switch (s->getShapeType()) {
     case BOX_SHAPE_PROXYTYPE:
       e.polyhedron = makePolyhedron(*static_cast<const btBoxShape*>(s));
       break;
-    case CONVEX_HULL_SHAPE_PROXYTYPE:
-      e.polyhedron = makePolyhedron(*static_cast<const btConvexHullShape*>(s));
+    case CONVEX_HULL_SHAPE_PROXYTYPE: {
+      const auto& hull = *static_cast<const btConvexHullShape*>(s);
+      // A hull beyond the polyhedron capacity is simplified to the tessellation tolerance.
+      if (hull.getNumPoints() <= kMaxPolyhedronVertices) {
+        e.polyhedron = makePolyhedron(hull);
+      } else {
+        const SimplifiedHull h = simplifiedHull(hull, tessellationTolerance > 0 ? tessellationTolerance : 1e-3);
+        e.polyhedron = h.polyhedron;
+        e.smooth = h.simplified;
+        e.resolution = h.pointsUsed;
+      }
       e.skin = s->getMargin();
       break;
+    }
+    case CYLINDER_SHAPE_PROXYTYPE:
+    case CAPSULE_SHAPE_PROXYTYPE:
+    case CONE_SHAPE_PROXYTYPE:
+    case MULTI_SPHERE_SHAPE_PROXYTYPE: {
+      // Smooth shapes: a body-fixed tessellation, made once (tessellation.h).
+      TessellationDef def = defaultTessellationDef();
+      def.tolerance = tessellationTolerance;
+      Tessellation t = makeSmoothPolyhedron(*s, def);
+      e.polyhedron = std::move(t.polyhedron);
+      e.smooth = true;
+      e.resolution = t.segments;
+      e.skin = s->getMargin();
+      break;
+    }
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
       const auto* c = static_cast<const btConvexPointCloudShape*>(s);
       std::vector<Vec3> pts;
@@ -127,6 +182,24 @@ ShapeEntry buildShape(const btCollisionShape* s) {
       e.skin = s->getMargin();
       break;
     }
+    case SPHERE_SHAPE_PROXYTYPE: {
+      // Bullet's sphere: the radius it reports (the first component of its local scaling
+      // applies; a sphere does not scale non-uniformly).
+      e.kind = ShapeEntry::Kind::Sphere;
+      e.radius = static_cast<const btSphereShape*>(s)->getRadius();
+      validateRadius(e.radius, "btSphereShape radius");
+      break;
+    }
+    case TRIANGLE_MESH_SHAPE_PROXYTYPE:
+      e.kind = ShapeEntry::Kind::Mesh;
+      e.mesh = std::make_shared<MeshSolid>(
+          makeMeshSolid(*static_cast<const btBvhTriangleMeshShape*>(s), defaultMeshSolidDef(), "btBvhTriangleMeshShape"));
+      break;
+    case TERRAIN_SHAPE_PROXYTYPE:
+      e.kind = ShapeEntry::Kind::Mesh;
+      e.mesh = std::make_shared<MeshSolid>(makeMeshSolid(*static_cast<const btHeightfieldTerrainShape*>(s),
+                                                         defaultMeshSolidDef(), "btHeightfieldTerrainShape"));
+      break;
     case STATIC_PLANE_PROXYTYPE: {
       const auto* p = static_cast<const btStaticPlaneShape*>(s);
       const Vec3 n = toEigen(p->getPlaneNormal());
@@ -175,6 +248,8 @@ bool handled(int type) {
     if (t == type) return true;
   for (int t : kPlanarTypes)
     if (t == type) return true;
+  for (int t : kMeshTypes)
+    if (t == type) return true;
   return type == STATIC_PLANE_PROXYTYPE;
 }
 
@@ -214,13 +289,16 @@ void validateWorldContactDef(const WorldContactDef& d) {
     throw InvalidInput("def.tangentialStiffnessRatio must be positive and finite, got " +
                        num(d.tangentialStiffnessRatio));
   }
-  if (d.method == ContactMethod::Penetration) {
-    if (!(d.penetrationKn > 0.0) || !std::isfinite(d.penetrationKn)) {
-      throw InvalidInput("def.penetrationKn must be positive and finite, got " + num(d.penetrationKn));
-    }
-    if (!(d.penetrationExponent >= 1.0) || !std::isfinite(d.penetrationExponent)) {
-      throw InvalidInput("def.penetrationExponent must be at least 1, got " + num(d.penetrationExponent));
-    }
+  // The penetration law serves the penetration method, §3 spheres and per-body overrides.
+  if (!(d.penetrationKn > 0.0) || !std::isfinite(d.penetrationKn)) {
+    throw InvalidInput("def.penetrationKn must be positive and finite, got " + num(d.penetrationKn));
+  }
+  if (!(d.penetrationExponent >= 1.0) || !std::isfinite(d.penetrationExponent)) {
+    throw InvalidInput("def.penetrationExponent must be at least 1, got " + num(d.penetrationExponent));
+  }
+  if (!(d.tessellationTolerance >= 0.0 && d.tessellationTolerance < 0.5)) {
+    throw InvalidInput("def.tessellationTolerance must lie in [0, 0.5) (0: automatic), got " +
+                       num(d.tessellationTolerance));
   }
   if (d.selection == PairSelection::Filter && !d.filter) {
     throw InvalidInput("def.selection is Filter but def.filter is empty");
@@ -235,7 +313,7 @@ void validateWorldContactDef(const WorldContactDef& d) {
 
 ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
     : m_world(world), m_def(def) {
-  m_faceExponent = def.method == ContactMethod::Penetration ? def.penetrationExponent : faceForceExponent(def.potential);
+  m_faceExponent = faceForceExponent(def.potential);
   m_contactDef.potential = def.potential;
   m_contactDef.computeEnergy = def.computeEnergy;
   m_contactDef.computeContactPoint = true;
@@ -261,7 +339,7 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   if (it != m_shapes.end() && it->second.key == key) return &it->second;
   if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key) return nullptr;
   try {
-    ShapeEntry e = buildShape(s);
+    ShapeEntry e = buildShape(s, m_def.tessellationTolerance);
     return &(m_shapes[s] = std::move(e));
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
@@ -358,9 +436,51 @@ void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enab
   }
 }
 
+void ContactWorldImpl::setBodyModel(const btCollisionObject* body, BodyModel model) {
+  if (model == BodyModel::Default) {
+    m_models.erase(body);
+  } else {
+    m_models[body] = model;
+  }
+  ++m_materialVersion;
+  // Existing pairs of this body get their algorithm again from the create functions.
+  btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
+  if (proxy) {
+    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(proxy, m_world.getDispatcher());
+  }
+}
+
+BodyModel ContactWorldImpl::bodyModel(const btCollisionObject* body) const {
+  auto it = m_models.find(body);
+  return it == m_models.end() ? BodyModel::Default : it->second;
+}
+
+BodyModel ContactWorldImpl::pairModel(const btCollisionObject* a, const btCollisionObject* b) const {
+  // Bullet > Penetration > Volume > Default: the enumerators are in that order.
+  const BodyModel m = std::max(bodyModel(a), bodyModel(b));
+  if (m != BodyModel::Default) return m;
+  return m_def.method == ContactMethod::Penetration ? BodyModel::Penetration : BodyModel::Volume;
+}
+
+PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b, int typeB) const {
+  const BodyModel m = pairModel(a, b);
+  const bool spherePair = (typeA == SPHERE_SHAPE_PROXYTYPE || typeA == STATIC_PLANE_PROXYTYPE) &&
+                          (typeB == SPHERE_SHAPE_PROXYTYPE || typeB == STATIC_PLANE_PROXYTYPE);
+  if (spherePair) {
+    const bool depth = m == BodyModel::Penetration ||
+                       (std::max(bodyModel(a), bodyModel(b)) == BodyModel::Default &&
+                        m_def.sphereModel == SphereModel::Penetration);
+    return depth ? PairKind::SphereDepth : PairKind::Volume;
+  }
+  // The penetration baseline runs Bullet's convex algorithms: meshes keep the volume model.
+  const bool mesh = typeA == TRIANGLE_MESH_SHAPE_PROXYTYPE || typeA == TERRAIN_SHAPE_PROXYTYPE ||
+                    typeB == TRIANGLE_MESH_SHAPE_PROXYTYPE || typeB == TERRAIN_SHAPE_PROXYTYPE;
+  return m == BodyModel::Penetration && !mesh ? PairKind::Manifold : PairKind::Volume;
+}
+
 size_t ContactWorldImpl::pairStateBytes() const {
   size_t bytes = sizeof(VolumeContactAlgorithm) + sizeof(PairSlot);
-  if (m_def.method == ContactMethod::Penetration) bytes += sizeof(btPersistentManifold);
+  if (m_def.method == ContactMethod::Penetration) bytes += sizeof(btPersistentManifold);  // non-sphere pairs
   return bytes;
 }
 
@@ -378,10 +498,26 @@ void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
   }
   const Material m = combineMaterials(a, b);
   s.friction = m.friction;
-  // The law's inversion integrates a contact when q ≠ 1 (tens of ms): once per restitution.
-  auto it = m_zetaByRestitution.find(m.restitution);
-  if (it == m_zetaByRestitution.end())
-    it = m_zetaByRestitution.emplace(m.restitution, dampingRatioForRestitution(m.restitution, m_faceExponent)).first;
+  // The head-on law F ∝ d^q of the pair: Bullet's points and §3 spheres follow the
+  // penetration law; volume contacts of a sphere are curved (V ∝ d², S ∝ d, so F ∝ d^{2m-1}
+  // under the power potential, d² under Hertz, d under linear); the others meet face first.
+  double q = m_faceExponent;
+  const bool curved = r.shapeA->kind == ShapeEntry::Kind::Sphere || r.shapeB->kind == ShapeEntry::Kind::Sphere;
+  if (r.kind != PairKind::Volume) {
+    q = m_def.penetrationExponent;
+  } else if (curved) {
+    switch (m_def.potential.model) {
+      case PotentialModel::Linear: q = 1.0; break;
+      case PotentialModel::Hertz: q = 2.0; break;
+      case PotentialModel::Power: q = 2.0 * m_def.potential.m - 1.0; break;
+      case PotentialModel::Custom: break;
+    }
+  }
+  s.forceExponent = q;
+  // The law's inversion integrates a contact when q ≠ 1 (tens of ms): once per law.
+  auto it = m_zetaByLaw.find({m.restitution, q});
+  if (it == m_zetaByLaw.end())
+    it = m_zetaByLaw.emplace(std::make_pair(m.restitution, q), dampingRatioForRestitution(m.restitution, q)).first;
   s.zeta = it->second;
   s.materialVersion = m_materialVersion;
 }
@@ -425,10 +561,20 @@ void ContactWorldImpl::addWrench(btCollisionObject* o, const Vec3& F, const Vec3
   int& slot = m_accumIndex[idx];
   if (slot < 0) {
     slot = static_cast<int>(m_accum.size());
-    m_accum.push_back({b, Vec3::Zero(), Vec3::Zero(), b->getTotalForce(), b->getTotalTorque()});
+    m_accum.push_back({b, Vec3::Zero(), Vec3::Zero(), b->getTotalForce(), b->getTotalTorque(),
+                       toEigen(b->getTotalForce()) * b->getInvMass()});
   }
   m_accum[slot].F += F;
   m_accum[slot].T += T;
+}
+
+Vec3 ContactWorldImpl::stepAcceleration(const btCollisionObject* o) const {
+  const btRigidBody* b = btRigidBody::upcast(o);
+  if (!b || b->getInvMass() == 0) return Vec3::Zero();
+  const int idx = o->getWorldArrayIndex();
+  if (idx >= 0 && idx < static_cast<int>(m_accumIndex.size()) && m_accumIndex[idx] >= 0)
+    return m_accum[m_accumIndex[idx]].accel;
+  return toEigen(b->getTotalForce()) * b->getInvMass();
 }
 
 // The conservative contact of one recorded pair, torque about body A's centre. Pure: it
@@ -438,7 +584,37 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
   const ShapeEntry& B = *r.shapeB;
   const Pose3 X_WA = toPose(r.X_WA);
   const Pose3 X_WB = toPose(r.X_WB);
-  if (A.kind == ShapeEntry::Kind::Polygon) {
+  using Kind = ShapeEntry::Kind;
+  // The plane as the world sees it, and in A's frame.
+  auto planeIn = [&](const Pose3& X_WF) {
+    Plane3 p;
+    p.n = X_WF.R.transpose() * (X_WB.R * B.plane.n);
+    p.d = B.plane.d + (X_WB.R * B.plane.n).dot(X_WB.p - X_WF.p);
+    return p;
+  };
+  if (r.kind == PairKind::SphereDepth) {
+    // Paper §3: the penetration depth along the centres (sphere-sphere or sphere-plane).
+    const PenetrationLaw law{m_def.penetrationKn, m_def.penetrationExponent};
+    c = B.kind == Kind::Plane ? computePenetrationContactSpherePlane(A.radius, X_WA.p, planeIn(Pose3()), law)
+                              : computePenetrationContactSphereSphere(A.radius, X_WA.p, B.radius, X_WB.p, law);
+    minVolume = B.kind == Kind::Plane ? A.radius : std::min(A.radius, B.radius);
+  } else if (A.kind == Kind::Sphere || B.kind == Kind::Sphere) {
+    Overlap3 o;
+    const Pose3 X_AB = relativePose(X_WA, X_WB);
+    if (B.kind == Kind::Plane) {
+      o = computeOverlapSphereHalfspace(A.radius, planeIn(X_WA));
+    } else if (B.kind == Kind::Mesh) {
+      o = computeOverlapSphereMesh3(A.radius, *B.mesh, relativePose(X_WB, X_WA));
+    } else if (A.kind == Kind::Sphere && B.kind == Kind::Sphere) {
+      o = computeOverlapSphereSphere(A.radius, B.radius, X_AB.p);
+    } else if (A.kind == Kind::Sphere) {
+      o = computeOverlapSpherePolyhedron(A.radius, B.polyhedron, X_AB);
+    } else {
+      o = computeOverlapPolyhedronSphere(A.polyhedron, B.radius, X_AB.p);
+    }
+    c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
+    minVolume = B.kind == Kind::Plane || B.kind == Kind::Mesh ? A.volume() : std::min(A.volume(), B.volume());
+  } else if (A.kind == Kind::Polygon) {
     const Pose2 P_WA = planarPose(r.X_WA), P_WB = planarPose(r.X_WB);
     const Contact2 c2 = computeContact2(A.polygon, P_WA, B.polygon, P_WB, m_contactDef);
     c = Contact3();
@@ -453,11 +629,13 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
     c.normal = Vec3(c2.normal.x(), c2.normal.y(), 0);
     c.point = Vec3(c2.point.x(), c2.point.y(), X_WA.p.z());
     minVolume = std::min(A.polygon.area, B.polygon.area);
-  } else if (B.kind == ShapeEntry::Kind::Plane) {
-    Plane3 plane_A;
-    plane_A.n = X_WA.R.transpose() * (X_WB.R * B.plane.n);
-    plane_A.d = B.plane.d + (X_WB.R * B.plane.n).dot(X_WB.p - X_WA.p);
-    const Overlap3 o = computeOverlapHalfspace3(A.polyhedron, plane_A, overlapQuery3(m_contactDef));
+  } else if (B.kind == Kind::Mesh) {
+    // The solid the mesh bounds: one overlap however many triangles A meets.
+    const Overlap3 o = computeOverlapMesh3(A.polyhedron, *B.mesh, relativePose(X_WB, X_WA), overlapQuery3(m_contactDef));
+    c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
+    minVolume = A.polyhedron.volume;
+  } else if (B.kind == Kind::Plane) {
+    const Overlap3 o = computeOverlapHalfspace3(A.polyhedron, planeIn(X_WA), overlapQuery3(m_contactDef));
     c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
     minVolume = A.polyhedron.volume;
   } else {
@@ -467,6 +645,12 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
   // Torques about the bodies' centres (compound children sit away from them).
   const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
   if (c.active) c.torque_on_A += (X_WA.p - oA).cross(c.force_on_A);
+}
+
+double ContactWorldImpl::pairStiffness(const PairRecord& r, const Contact3& c) const {
+  if (r.kind == PairKind::SphereDepth) return PenetrationLaw{m_def.penetrationKn, m_def.penetrationExponent}.stiffness(c.volume);
+  const bool curved = r.shapeA->kind == ShapeEntry::Kind::Sphere || r.shapeB->kind == ShapeEntry::Kind::Sphere || r.shapeA->smooth || r.shapeB->smooth;
+  return effectiveStiffness(m_def.potential, c.volume, c.areaVector, curved);
 }
 
 void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double minVolume) {
@@ -481,22 +665,24 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
   // Damping and friction.
   resolveMaterial(r);
   BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
-  const double k = effectiveStiffness(m_def.potential, c.volume, c.areaVector);
+  const double k = pairStiffness(r, c);
   DissipationParams p;
   p.zeta = slot.zeta;
   p.friction = slot.friction;
   p.tangentialStiffnessRatio = m_def.tangentialStiffnessRatio;
   p.patch = m_def.patchDamping;
   p.dt = m_world.getSolverInfo().m_timeStep;
+  if (c.hasPoint) p.normalAcceleration = c.normal.dot(stepAcceleration(r.bodyA) - stepAcceleration(r.bodyB));
   const PairWrench w = dissipativeWrench(c, k, mA, mB, p, slot.state);
   m_taken.push_back({r.bodyA, r.bodyB, c.point, w.damping, w.friction, power(w.damping, c.point, mA, mB),
                      power(w.friction, c.point, mA, mB)});
 
   wakeByKinematic(r.bodyA, r.bodyB);
-  // Equal and opposite on one line: B's torque about its centre.
-  const Vec3 TB = -w.torque_on_A - (oA - oB).cross(w.force_on_A);
-  addWrench(r.bodyA, w.force_on_A, w.torque_on_A);
-  addWrench(r.bodyB, -w.force_on_A, TB);
+  // Equal and opposite on one line: B's torque about its centre. The conservative part was
+  // added in the first pass; this is the dissipative rest.
+  const Vec3 dF = w.force_on_A - c.force_on_A, dT = w.torque_on_A - c.torque_on_A;
+  addWrench(r.bodyA, dF, dT);
+  addWrench(r.bodyB, -dF, -dT - (oA - oB).cross(dF));
 
   // Ledger.
   m_ledger.contacts += 1;
@@ -615,12 +801,23 @@ void ContactWorldImpl::computeAndApply() {
 #endif
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
-    if (r.slot && !r.penetration) conservativeContact(r, m_contacts[i], m_minVolumes[i]);
+    if (r.slot && r.kind != PairKind::Manifold) conservativeContact(r, m_contacts[i], m_minVolumes[i]);
   }
+  // The conservative forces first, so that every dashpot sees the accelerations of the step.
+  for (int i = 0; i < n; ++i) {
+    const PairRecord& r = m_records[i];
+    const Contact3& c = m_contacts[i];
+    if (!r.slot || r.kind == PairKind::Manifold || !c.active) continue;
+    const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
+    const Vec3 oB = toEigen(r.bodyB->getWorldTransform().getOrigin());
+    addWrench(r.bodyA, c.force_on_A, c.torque_on_A);
+    addWrench(r.bodyB, -c.force_on_A, -c.torque_on_A - (oA - oB).cross(c.force_on_A));
+  }
+  for (Accum& a : m_accum) a.accel = (toEigen(a.savedForce) + a.F) * a.body->getInvMass();
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
     if (!r.slot) continue;
-    if (r.penetration) {
+    if (r.kind == PairKind::Manifold) {
       pairPenetration(r);
     } else {
       pairVolume(r, m_contacts[i], m_minVolumes[i]);
@@ -715,7 +912,7 @@ class InstalledWorld : public ContactWorldImpl {
       forEachShape(objs[i]->getCollisionShape(), [&](const btCollisionShape* s) {
         if (handled(s->getShapeType())) {
           try {
-            buildShape(s);
+            buildShape(s, def.tessellationTolerance);
           } catch (const InvalidInput& e) {
             throw InvalidInput("install: collision object " + std::to_string(i) + ": " + e.what());
           }
@@ -729,6 +926,10 @@ class InstalledWorld : public ContactWorldImpl {
       for (int b : kSolidTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
       dispatcher->registerCollisionCreateFunc(a, STATIC_PLANE_PROXYTYPE, m_straight.get());
       dispatcher->registerCollisionCreateFunc(STATIC_PLANE_PROXYTYPE, a, m_swapped.get());
+      for (int m : kMeshTypes) {
+        dispatcher->registerCollisionCreateFunc(a, m, m_straight.get());
+        dispatcher->registerCollisionCreateFunc(m, a, m_swapped.get());
+      }
     }
     for (int a : kPlanarTypes)
       for (int b : kPlanarTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
@@ -750,6 +951,10 @@ class InstalledWorld : public ContactWorldImpl {
       for (int b : kSolidTypes) restoreFunc(a, b);
       restoreFunc(a, STATIC_PLANE_PROXYTYPE);
       restoreFunc(STATIC_PLANE_PROXYTYPE, a);
+      for (int m : kMeshTypes) {
+        restoreFunc(a, m);
+        restoreFunc(m, a);
+      }
     }
     for (int a : kPlanarTypes)
       for (int b : kPlanarTypes) restoreFunc(a, b);

@@ -12,10 +12,12 @@
 #include <LinearMath/btTransform.h>
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <unordered_map>
 
 #include <bullet_ext/bullet_shapes.h>
+#include <bullet_ext/mesh_solid.h>
 
 #include "contact_dynamics.h"
 
@@ -26,10 +28,30 @@ namespace bullet_ext {
 
 // A Bullet shape as the kernels see it, built on first use.
 struct ShapeEntry {
-  enum class Kind { Polyhedron, Polygon, Plane } kind = Kind::Polyhedron;
+  enum class Kind { Polyhedron, Polygon, Plane, Sphere, Mesh } kind = Kind::Polyhedron;
   ConvexPolyhedron polyhedron;
   ConvexPolygon polygon;
   Plane3 plane;               // body frame, solid side n·x ≤ d
+  double radius = 0.0;        // sphere, centred on the shape's origin
+  std::shared_ptr<const MeshSolid> mesh;  // static triangle mesh or height field: the solid it bounds
+  bool smooth = false;        // a tessellated smooth shape (its polyhedron approximates it)
+  int resolution = 0;         // tessellated shapes: the resolution used
+  // The shape's bounding sphere in its own frame (every kind but the plane).
+  Vec3 boundingCenter() const {
+    if (kind == Kind::Sphere) return Vec3::Zero();
+    if (kind == Kind::Mesh) return 0.5 * (mesh->boxLo + mesh->boxHi);
+    if (kind == Kind::Polygon) return Vec3(polygon.boundingCenter.x(), polygon.boundingCenter.y(), 0);
+    return polyhedron.boundingCenter;
+  }
+  double boundingRadius() const {
+    if (kind == Kind::Sphere) return radius;
+    if (kind == Kind::Mesh) return 0.5 * (mesh->boxHi - mesh->boxLo).norm();
+    return kind == Kind::Polygon ? polygon.boundingRadius : polyhedron.boundingRadius;
+  }
+  double volume() const {
+    if (kind == Kind::Sphere) return 4.0 / 3.0 * 3.14159265358979323846 * radius * radius * radius;
+    return kind == Kind::Polygon ? polygon.area : polyhedron.volume;
+  }
   // What the entry was built from, checked on every use: a shape whose scaling, size or
   // points changed, or a new shape at a freed one's address, is built again.
   struct Key {
@@ -56,11 +78,19 @@ struct PairSlot {
   int materialVersion = -1;
   double friction = 0.0;
   double zeta = 0.0;
+  double forceExponent = 1.0;  // q of the pair's head-on law F ∝ d^q, for ζ
   // The pair's stored energy (φ(V) and springs) when last computed; a pair of sleeping bodies
   // is not dispatched, and keeps it, so the ledger still counts it.
   double energy = 0.0;
   bool live = false;
   std::unique_ptr<btPersistentManifold> manifold;  // penetration method only
+};
+
+// How a pair's force is computed (chosen when its algorithm is made, contact-model.md §8).
+enum class PairKind : unsigned char {
+  Volume,       // the overlap kernels of the pair's shapes
+  SphereDepth,  // sphere-sphere or sphere-plane, penetration depth (paper §3)
+  Manifold,     // the penetration baseline on Bullet's contact points
 };
 
 // One pair, recorded by processCollision for the force stage of the same step.
@@ -72,7 +102,7 @@ struct PairRecord {
   btTransform X_WA;  // the shapes' world poses (compound children: the child's)
   btTransform X_WB;
   PairSlot* slot;
-  bool penetration;  // the slot's manifold holds Bullet's contact points
+  PairKind kind;  // Manifold: the slot's manifold holds Bullet's contact points
 };
 
 class ContactWorldImpl;
@@ -110,6 +140,8 @@ class ContactWorldImpl : public ContactWorld {
   const WorldContactDef& def() const override { return m_def; }
   void setMaterial(const btCollisionObject* body, const Material& material) override;
   void setVolumeContact(const btCollisionObject* body, bool enabled) override;
+  void setBodyModel(const btCollisionObject* body, BodyModel model) override;
+  BodyModel bodyModel(const btCollisionObject* body) const override;
   size_t pairStateBytes() const override;
   std::vector<std::string> warnings() const override { return m_warnings; }
   void warn(const std::string& message);
@@ -117,6 +149,10 @@ class ContactWorldImpl : public ContactWorld {
   // For the algorithms.
   const ShapeEntry* shape(const btCollisionShape* s);
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
+  // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
+  // the pair keeps Bullet's own algorithm.
+  BodyModel pairModel(const btCollisionObject* a, const btCollisionObject* b) const;
+  PairKind pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b, int typeB) const;
   btCollisionAlgorithmCreateFunc* defaultCreateFunc(int type0, int type1) const;
   PairSlot* newSlot();
   void freeSlot(PairSlot* slot);
@@ -133,6 +169,7 @@ class ContactWorldImpl : public ContactWorld {
   void resolveMaterial(const PairRecord& r);
   void conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const;
   void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
+  double pairStiffness(const PairRecord& r, const Contact3& c) const;
   void pairPenetration(const PairRecord& r);
   void addWrench(btCollisionObject* body, const Vec3& F, const Vec3& T_aboutOrigin);
   void accumulateLedger();
@@ -140,13 +177,14 @@ class ContactWorldImpl : public ContactWorld {
   btDiscreteDynamicsWorld& m_world;
   WorldContactDef m_def;
   double m_faceExponent = 1.0;
-  std::unordered_map<double, double> m_zetaByRestitution;
+  std::map<std::pair<double, double>, double> m_zetaByLaw;  // (restitution, q) → ζ
   ContactDef m_contactDef;
   btGjkEpaPenetrationDepthSolver m_epa;
 
   std::unordered_map<const btCollisionShape*, ShapeEntry> m_shapes;
   std::unordered_map<const btCollisionObject*, Material> m_materials;
   std::unordered_map<const btCollisionObject*, bool> m_flags;
+  std::unordered_map<const btCollisionObject*, BodyModel> m_models;
   int m_materialVersion = 0;
 
   std::deque<PairSlot> m_slotStore;
@@ -157,7 +195,9 @@ class ContactWorldImpl : public ContactWorld {
     btRigidBody* body;
     Vec3 F, T;
     btVector3 savedForce, savedTorque;
+    Vec3 accel;  // linear acceleration from the saved forces and every conservative contact
   };
+  Vec3 stepAcceleration(const btCollisionObject* body) const;
   std::vector<int> m_accumIndex;  // by world array index, -1 when untouched this step
   std::vector<Accum> m_accum;
   std::vector<ContactReport> m_reports;

@@ -15,16 +15,29 @@ namespace {
 
 constexpr const char* kFooter = R"(INPUT
   A JSON object (the file, or standard input for "-"):
-    {"potential": {"model": "linear" | "hertz" | "power", "kn": 1.0, "m": 2.0},
+    {"potential": {"model": "linear" | "hertz" | "power", "kn": 1.0, "m": 2.0,
+                   "measure": "volume" | "penetration"},
      "cases": [{"id": "c1", "a": BODY, "b": BODY}, ...]}
-  "potential" and each of its fields are optional (defaults: power, kn = 1, m = 2; m is
-  used by "power" only). phi(V) = kn V (linear), (2/3) kn V^1.5 (hertz), kn V^m / m
-  (power), V the overlap volume (3D) or area (2D). "id" is a string or a number; when
-  absent the case's 0-based index is used.
+  "potential" and each of its fields are optional (defaults: power, kn = 1, m = 2, volume;
+  m is used by "power" only). phi(V) = kn V (linear), (2/3) kn V^1.5 (hertz), kn V^m / m
+  (power), V the overlap volume (3D) or area (2D). With "measure": "penetration" (paper
+  section 3, sphere and disk pairs only; any other pair is an error) the measure is the
+  depth d = r_a + r_b - |x_a - x_b| and the force kn d (linear), kn d^1.5 (hertz) or
+  kn d^(m-1) (power, m >= 2) along the centres; the answer adds "depth". "id" is a string
+  or a number; when absent the case's 0-based index is used.
   3D BODY: {"shape": "hull", "vertices": [[x,y,z], ...], "position": [x,y,z],
             "orientation": [qx,qy,qz,qw]}
         or {"shape": "box", "half_extents": [hx,hy,hz], "position": ..., "orientation": ...}
+        or {"shape": "sphere", "radius": r, ...} (exact)
+        or {"shape": "cylinder" | "capsule" | "cone", "radius": r, "half_height": h, ...}
+           (axis along the local z; the cone's apex at z = +h, its base at z = -h)
+        or {"shape": "ellipsoid", "radii": [a,b,c], ...}
+     Cylinders, capsules, cones and ellipsoids are tessellated once, to the body's optional
+     "tolerance" (the largest surface error relative to the size; 0 or absent: automatic,
+     for about 1 % force error at an overlap depth of 5 % of the size); the answer then
+     has "resolution": {"a"|"b": {"segments", "rings", "faces", "vertices", "tolerance"}}.
   2D BODY: {"shape": "polygon", "vertices": [[x,y], ...], "position": [x,y], "angle": rad}
+        or {"shape": "disk", "radius": r, "position": [x,y]} (exact)
   Vertices are in the body frame; a world point is position + R(q) local, with q a unit
   quaternion in Bullet's order (x, y, z, w) (the angle turns counter-clockwise in 2D).
   position defaults to zero, orientation to identity, angle to 0. A hull is the convex hull

@@ -6,6 +6,8 @@
 #include <bullet_ext/polygon.h>
 #include <bullet_ext/polyhedron.h>
 #include <bullet_ext/potential.h>
+#include <bullet_ext/sphere.h>
+#include <bullet_ext/tessellation.h>
 
 #include <cmath>
 #include <cstdint>
@@ -28,7 +30,9 @@ using bullet_ext::Vec2;
 using bullet_ext::Vec3;
 
 constexpr double kQuaternionNormTolerance = 1e-6;
-constexpr const char* kShapes = "\"hull\", \"box\" or \"polygon\"";
+constexpr const char* kShapes =
+    "\"hull\", \"box\", \"sphere\", \"cylinder\", \"capsule\", \"cone\", \"ellipsoid\" (3D), "
+    "\"polygon\" or \"disk\" (2D)";
 
 // A short description of a JSON value for messages: its type and, when short, its text.
 std::string describe(const json& j) {
@@ -88,12 +92,22 @@ Eigen::Quaterniond quaternion(const json& j, const std::string& path) {
 
 struct Body {
   bool planar = false;
+  bool round = false;  // a sphere (3D) or a disk (2D): `radius`, no polyhedron or polygon
   std::string shape;
+  double radius = 0.0;
   bullet_ext::ConvexPolyhedron polyhedron;
   bullet_ext::Pose3 X_WB;
   bullet_ext::ConvexPolygon polygon;
   bullet_ext::Pose2 X_WB2;
+  bool tessellated = false;
+  bullet_ext::Tessellation tessellation;  // polyhedron moved out; the resolution fields remain
 };
+
+double positive(const json& j, const std::string& path) {
+  const double v = number(j, path);
+  if (!(v > 0)) fail(path, "must be positive, got " + fmt(v));
+  return v;
+}
 
 Body parseBody(const json& j, const std::string& path, std::vector<std::string>& warnings) {
   if (!j.is_object()) fail(path, "expected a body object with a \"shape\", got " + describe(j));
@@ -105,8 +119,40 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
   Body b;
   b.shape = shape.get<std::string>();
   const std::string context = "a \"" + b.shape + "\" body";
-  if (b.shape == "hull" || b.shape == "box") {
-    if (b.shape == "hull") {
+  const bool smooth = b.shape == "cylinder" || b.shape == "capsule" || b.shape == "cone" || b.shape == "ellipsoid";
+  if (b.shape == "hull" || b.shape == "box" || b.shape == "sphere" || smooth) {
+    if (b.shape == "sphere") {
+      b.round = true;
+      b.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), path + ".radius");
+      warnUnknownKeys(j, {"shape", "radius", "position", "orientation"}, path, context, warnings);
+    } else if (smooth) {
+      // Tessellated once, to the body's "tolerance" (relative to its size; 0 or absent: automatic).
+      bullet_ext::SmoothShape shapeDef;
+      if (b.shape == "ellipsoid") {
+        const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"), path + ".radii",
+                              "[a, b, c]");
+        for (int i = 0; i < 3; ++i)
+          if (!(r[i] > 0)) fail(path + ".radii[" + std::to_string(i) + "]", "must be positive, got " + fmt(r[i]));
+        shapeDef = bullet_ext::ellipsoidShape(r);
+        warnUnknownKeys(j, {"shape", "radii", "tolerance", "position", "orientation"}, path, context, warnings);
+      } else {
+        const double r = positive(requireKey(j, "radius", path, "the radius"), path + ".radius");
+        const json& hj = requireKey(j, "half_height", path, "the half height along the local z");
+        const double h = number(hj, path + ".half_height");
+        if (!(h > 0) && !(b.shape == "capsule" && h == 0)) fail(path + ".half_height", "must be positive, got " + fmt(h));
+        shapeDef = b.shape == "cylinder" ? bullet_ext::cylinderShape(r, h)
+                   : b.shape == "capsule" ? bullet_ext::capsuleShape(r, h)
+                                          : bullet_ext::coneShape(r, h);
+        warnUnknownKeys(j, {"shape", "radius", "half_height", "tolerance", "position", "orientation"}, path, context,
+                        warnings);
+      }
+      bullet_ext::TessellationDef tdef = bullet_ext::defaultTessellationDef();
+      if (const json* tj = findKey(j, "tolerance")) tdef.tolerance = number(*tj, path + ".tolerance");
+      bullet_ext::validateTessellationDef(tdef, path);
+      b.tessellation = bullet_ext::tessellate(shapeDef, tdef);
+      b.polyhedron = std::move(b.tessellation.polyhedron);
+      b.tessellated = true;
+    } else if (b.shape == "hull") {
       const std::string vpath = path + ".vertices";
       const auto pts =
           points<3>(requireKey(j, "vertices", path, "a hull's points [x, y, z] in the body frame"),
@@ -136,20 +182,25 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
     b.X_WB = bullet_ext::Pose3(q, p);
     return b;
   }
-  if (b.shape == "polygon") {
+  if (b.shape == "polygon" || b.shape == "disk") {
     b.planar = true;
-    const std::string vpath = path + ".vertices";
-    const auto pts =
-        points<2>(requireKey(j, "vertices", path,
-                          "a polygon's corners [x, y], counter-clockwise, in the body frame"),
-                  vpath, "[x, y]");
-    b.polygon = bullet_ext::makePolygon(pts, vpath);
+    if (b.shape == "disk") {
+      b.round = true;
+      b.radius = positive(requireKey(j, "radius", path, "a disk's radius"), path + ".radius");
+    } else {
+      const std::string vpath = path + ".vertices";
+      const auto pts =
+          points<2>(requireKey(j, "vertices", path,
+                            "a polygon's corners [x, y], counter-clockwise, in the body frame"),
+                    vpath, "[x, y]");
+      b.polygon = bullet_ext::makePolygon(pts, vpath);
+    }
     Vec2 p = Vec2::Zero();
     if (const json* pj = findKey(j, "position")) p = vec<2>(*pj, path + ".position", "[x, y]");
     double angle = 0.0;
     if (const json* aj = findKey(j, "angle")) angle = number(*aj, path + ".angle");
     b.X_WB2 = bullet_ext::Pose2(angle, p);
-    warnUnknownKeys(j, {"shape", "vertices", "position", "angle"}, path, context, warnings);
+    warnUnknownKeys(j, {"shape", b.round ? "radius" : "vertices", "position", "angle"}, path, context, warnings);
     return b;
   }
   fail(path + ".shape", "unknown shape \"" + b.shape + "\" (expected " + kShapes + ")");
@@ -179,13 +230,60 @@ const char* kNoLineWarning =
     "action, hence no contact point or normal";
 
 // Appends the 3D answer fields to `r`.
-void answer3(const Body& a, const Body& b, const bullet_ext::ContactDef& def, ojson& r,
-             std::vector<std::string>& warnings) {
-  const bullet_ext::Contact3 c =
-      bullet_ext::computeContact3(a.polyhedron, a.X_WB, b.polyhedron, b.X_WB, def);
+// The measure and, for the penetration measure, its law (paper §3: F = kn d^exponent).
+struct Model {
+  bullet_ext::ContactDef def;
+  bool penetration = false;
+  bullet_ext::PenetrationLaw law;
+};
+
+bullet_ext::Contact3 contact3(const Body& a, const Body& b, const Model& m) {
+  using namespace bullet_ext;
+  if (m.penetration) return computePenetrationContactSphereSphere(a.radius, a.X_WB.p, b.radius, b.X_WB.p, m.law);
+  if (a.round && b.round) return computeContactSphereSphere(a.radius, a.X_WB.p, b.radius, b.X_WB.p, m.def);
+  if (a.round) return computeContactSpherePolyhedron(a.radius, a.X_WB, b.polyhedron, b.X_WB, m.def);
+  if (b.round) return computeContactPolyhedronSphere(a.polyhedron, a.X_WB, b.radius, b.X_WB, m.def);
+  return computeContact3(a.polyhedron, a.X_WB, b.polyhedron, b.X_WB, m.def);
+}
+
+bullet_ext::Contact2 contact2(const Body& a, const Body& b, const Model& m) {
+  using namespace bullet_ext;
+  if (m.penetration) return computePenetrationContactDiskDisk(a.radius, a.X_WB2.p, b.radius, b.X_WB2.p, m.law);
+  const Pose2 X_AB = relativePose(a.X_WB2, b.X_WB2);
+  Overlap2 o;
+  if (a.round && b.round) {
+    o = computeOverlapDiskDisk(a.radius, b.radius, X_AB.p);
+  } else if (a.round) {
+    o = computeOverlapDiskPolygon(a.radius, b.polygon, X_AB);
+  } else if (b.round) {
+    o = computeOverlapPolygonDisk(a.polygon, b.radius, X_AB.p);
+  } else {
+    return computeContact2(a.polygon, a.X_WB2, b.polygon, b.X_WB2, m.def);
+  }
+  return contactFromOverlap(o, a.X_WB2, b.X_WB2.p, m.def);
+}
+
+ojson resolution(const Body& b) {
+  ojson r;
+  r["segments"] = b.tessellation.segments;
+  r["rings"] = b.tessellation.rings;
+  r["faces"] = b.polyhedron.numFaces();
+  r["vertices"] = b.polyhedron.numVertices();
+  r["tolerance"] = b.tessellation.tolerance;
+  return r;
+}
+
+void answer3(const Body& a, const Body& b, const Model& m, ojson& r, std::vector<std::string>& warnings) {
+  const bullet_ext::Contact3 c = contact3(a, b, m);
   const bool pushes = c.active && !c.contained;
   const bool line = pushes && c.hasPoint;
-  r["volume"] = c.active ? clean(c.volume) : 0.0;
+  if (m.penetration) {
+    // The measure is the depth; the volume is still the lens's.
+    r["volume"] = clean(bullet_ext::computeOverlapSphereSphere(a.radius, b.radius, b.X_WB.p - a.X_WB.p).volume);
+    r["depth"] = c.active ? clean(c.volume) : 0.0;
+  } else {
+    r["volume"] = c.active ? clean(c.volume) : 0.0;
+  }
   r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   r["force_on_a"] = pushes ? array(c.force_on_A) : zeros(3);
   r["torque_on_a"] = pushes ? array(c.torque_on_A) : zeros(3);
@@ -200,13 +298,16 @@ void answer3(const Body& a, const Body& b, const bullet_ext::ContactDef& def, oj
   }
 }
 
-void answer2(const Body& a, const Body& b, const bullet_ext::ContactDef& def, ojson& r,
-             std::vector<std::string>& warnings) {
-  const bullet_ext::Contact2 c =
-      bullet_ext::computeContact2(a.polygon, a.X_WB2, b.polygon, b.X_WB2, def);
+void answer2(const Body& a, const Body& b, const Model& m, ojson& r, std::vector<std::string>& warnings) {
+  const bullet_ext::Contact2 c = contact2(a, b, m);
   const bool pushes = c.active && !c.contained;
   const bool line = pushes && c.hasPoint;
-  r["area"] = c.active ? clean(c.area) : 0.0;
+  if (m.penetration) {
+    r["area"] = clean(bullet_ext::computeOverlapDiskDisk(a.radius, b.radius, b.X_WB2.p - a.X_WB2.p).area);
+    r["depth"] = c.active ? clean(c.area) : 0.0;
+  } else {
+    r["area"] = c.active ? clean(c.area) : 0.0;
+  }
   r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   r["force_on_a"] = pushes ? array(c.force_on_A) : zeros(2);
   r["torque_on_a"] = pushes ? clean(c.torque_on_A) : 0.0;
@@ -252,7 +353,7 @@ struct CaseAnswer {
   bool ok = false;
 };
 
-CaseAnswer runCase(const json& c, std::size_t index, const bullet_ext::ContactDef& def) {
+CaseAnswer runCase(const json& c, std::size_t index, const Model& model) {
   const std::string path = "cases[" + std::to_string(index) + "]";
   ojson id = index;
   try {
@@ -275,12 +376,22 @@ CaseAnswer runCase(const json& c, std::size_t index, const bullet_ext::ContactDe
       fail(path, "a is " + kind(a) + " but b is " + kind(b) +
                      ": both bodies must be polygons (2D) or neither (3D)");
     }
+    if (model.penetration && !(a.round && b.round)) {
+      fail(path, std::string("the \"penetration\" measure (paper §3) is defined for sphere and disk pairs only; ") +
+                     "this case pairs a \"" + a.shape + "\" with a \"" + b.shape + "\" (use \"measure\": \"volume\")");
+    }
     ojson line;
     line["id"] = id;
     if (a.planar) {
-      answer2(a, b, def, line, warnings);
+      answer2(a, b, model, line, warnings);
     } else {
-      answer3(a, b, def, line, warnings);
+      answer3(a, b, model, line, warnings);
+    }
+    if (a.tessellated || b.tessellated) {
+      ojson res;
+      if (a.tessellated) res["a"] = resolution(a);
+      if (b.tessellated) res["b"] = resolution(b);
+      line["resolution"] = res;
     }
     const std::string bad = nonFiniteField(line);
     if (!bad.empty()) {
@@ -324,7 +435,7 @@ bullet_ext::Potential parsePotential(const json& doc, std::vector<std::string>& 
                          bullet_ext::potentialModelName(p.model) + " model");
     }
   }
-  warnUnknownKeys(*pj, {"model", "kn", "m"}, "potential", "the potential", warnings);
+  warnUnknownKeys(*pj, {"model", "kn", "m", "measure"}, "potential", "the potential", warnings);
   bullet_ext::validatePotential(p, "potential");
   return p;
 }
@@ -348,11 +459,31 @@ int runDocument(const json& doc, const std::string& source, std::ostream& out, s
     return fileError("cases: expected an array of cases, got " + describe(*cases));
 
   std::vector<std::string> warnings;
-  bullet_ext::ContactDef def;
-  def.computeEnergy = true;
-  def.computeContactPoint = true;
+  Model model;
+  model.def.computeEnergy = true;
+  model.def.computeContactPoint = true;
   try {
-    def.potential = parsePotential(doc, warnings);
+    model.def.potential = parsePotential(doc, warnings);
+    if (const json* pj = findKey(doc, "potential"); pj && pj->is_object()) {
+      if (const json* mj = findKey(*pj, "measure")) {
+        if (!mj->is_string() || (mj->get<std::string>() != "volume" && mj->get<std::string>() != "penetration")) {
+          fail("potential.measure", "expected \"volume\" or \"penetration\", got " + describe(*mj));
+        }
+        model.penetration = mj->get<std::string>() == "penetration";
+      }
+    }
+    if (model.penetration) {
+      // §3 laws: linear F = kn d, hertz F = kn d^{3/2}, power F = kn d^{m-1} (φ = kn d^m / m).
+      const bullet_ext::Potential& p = model.def.potential;
+      model.law.kn = p.kn;
+      model.law.exponent = p.model == bullet_ext::PotentialModel::Linear  ? 1.0
+                           : p.model == bullet_ext::PotentialModel::Hertz ? 1.5
+                                                                          : p.m - 1.0;
+      if (p.model == bullet_ext::PotentialModel::Power && !(p.m >= 2.0)) {
+        fail("potential.m", "the penetration measure's power law F = kn d^(m-1) needs m >= 2, got " + fmt(p.m));
+      }
+      bullet_ext::validatePenetrationLaw(model.law, "potential");
+    }
   } catch (const std::exception& e) {
     return fileError(e.what());
   }
@@ -362,7 +493,7 @@ int runDocument(const json& doc, const std::string& source, std::ostream& out, s
 
   int status = kExitOk;
   for (std::size_t i = 0; i < cases->size(); ++i) {
-    const CaseAnswer a = runCase((*cases)[i], i, def);
+    const CaseAnswer a = runCase((*cases)[i], i, model);
     out << a.line.dump(-1, ' ', false, ojson::error_handler_t::replace) << '\n';
     if (!a.ok) status = kExitCaseError;
   }

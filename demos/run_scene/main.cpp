@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -141,7 +142,10 @@ int main(int argc, char** argv) {
   }
   run_scene::Scene scene;
   try {
-    scene = run_scene::parseScene(parsed.value);
+    // Mesh files are named relative to the scene file.
+    const std::string baseDir =
+        input == "-" ? std::string(".") : std::filesystem::path(input).parent_path().string();
+    scene = run_scene::parseScene(parsed.value, baseDir.empty() ? "." : baseDir);
     if (!method.empty()) scene.contact.method = run_scene::parseMethod(method, "--method");
   } catch (const std::exception& e) {
     std::cerr << "run_scene: " << source << ": " << e.what() << '\n';

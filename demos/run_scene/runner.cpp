@@ -13,10 +13,13 @@
 
 #include <BulletCollision/CollisionDispatch/btConvex2dConvex2dAlgorithm.h>
 #include <BulletCollision/CollisionShapes/btConvex2dShape.h>
+#include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+#include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/NarrowPhaseCollision/btMinkowskiPenetrationDepthSolver.h>
 #include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 #include <btBulletDynamicsCommon.h>
 #include <bullet_ext/bullet_shapes.h>
+#include <bullet_ext/tessellation.h>
 #include <bullet_ext/world.h>
 
 #include <algorithm>
@@ -85,6 +88,16 @@ double pieceMargin(const Piece& p, int dimension) {
         hi = hi.cwiseMax(Vec3(v.x(), v.y(), 0));
       }
       break;
+    case Piece::Kind::Sphere:
+      lo = -Vec3::Constant(p.radius);
+      hi = -lo;
+      break;
+    case Piece::Kind::Smooth: {
+      const double size = bullet_ext::smoothShapeSize(p.smooth);
+      lo = -Vec3::Constant(size);
+      hi = -lo;
+      break;
+    }
   }
   return defaultMargin(lo, hi, dimension);
 }
@@ -97,6 +110,16 @@ SolidMoments pieceMoments(const Piece& p) {
       return polyhedronMoments(p.hull);
     case Piece::Kind::Polygon:
       return polygonMoments(p.polygon);
+    case Piece::Kind::Sphere: {
+      SolidMoments m;
+      m.volume = 4.0 / 3.0 * M_PI * p.radius * p.radius * p.radius;
+      m.second = Mat3::Identity() * (m.volume * p.radius * p.radius / 5.0);
+      return m;
+    }
+    case Piece::Kind::Smooth:
+      // The moments of a 40-segment tessellation (volume-preserving: its volume is exact; the
+      // second moments of a cylinder, cone and ellipsoid were within 2e-4 of the closed forms).
+      return polyhedronMoments(bullet_ext::tessellateWithSegments(p.smooth, 40).polyhedron);
   }
   return {};
 }
@@ -193,6 +216,7 @@ class Runner {
   btVoronoiSimplexSolver m_simplex;
   btMinkowskiPenetrationDepthSolver m_pd;
   btConvex2dConvex2dAlgorithm::CreateFunc m_convex2d;
+  std::vector<std::unique_ptr<btTriangleMesh>> m_meshes;  // outlive the mesh shapes below
   std::vector<std::unique_ptr<btCollisionShape>> m_shapes;
   std::vector<Body> m_bodies;
   std::unique_ptr<bullet_ext::ContactWorld> m_contact;
@@ -244,6 +268,38 @@ btCollisionShape* Runner::pieceShape(const Piece& p, const Pose3& X_SP) {
       own(hull);
       return own(new btConvex2dShape(hull));
     }
+    case Piece::Kind::Sphere:
+    case Piece::Kind::Smooth: {
+      // Bullet's own shape, axis along z; posed in the shape frame by a one-child compound
+      // when the centre of mass or the principal axes are not the piece's own.
+      btCollisionShape* round = nullptr;
+      if (p.kind == Piece::Kind::Sphere) {
+        round = new btSphereShape(p.radius);
+      } else {
+        const bullet_ext::SmoothShape& k = p.smooth;
+        const double r = k.radii.x(), h = k.halfHeight;
+        switch (k.kind) {
+          case bullet_ext::SmoothShapeKind::Cylinder: round = new btCylinderShapeZ(btVector3(r, r, h)); break;
+          case bullet_ext::SmoothShapeKind::Capsule: round = new btCapsuleShapeZ(r, 2 * h); break;
+          case bullet_ext::SmoothShapeKind::Cone: round = new btConeShapeZ(r, 2 * h); break;
+          default: {
+            const btVector3 centre(0, 0, 0);
+            const btScalar one = 1.0;
+            auto* e = new btMultiSphereShape(&centre, &one, 1);
+            e->setLocalScaling(toBullet(k.radii));
+            round = e;
+            break;
+          }
+        }
+        round->setMargin(std::min(margin, 0.25 * bullet_ext::smoothShapeSize(k)));
+      }
+      own(round);
+      const bool centred = X_SP.p.norm() == 0.0 && (X_SP.R - Mat3::Identity()).norm() == 0.0;
+      if (centred) return round;
+      auto* holder = new btCompoundShape();
+      holder->addChildShape(bullet_ext::toBullet(X_SP), round);
+      return own(holder);
+    }
   }
   return nullptr;
 }
@@ -256,6 +312,21 @@ void Runner::addBody(const BodySpec& spec) {
   btVector3 inertia(0, 0, 0);
   if (spec.shape == BodySpec::Shape::Plane) {
     shape = own(new btStaticPlaneShape(toBullet(spec.planeNormal), spec.planeConstant));
+  } else if (spec.shape == BodySpec::Shape::Mesh) {
+    auto mesh = std::make_unique<btTriangleMesh>();
+    for (const auto& t : spec.mesh.triangles)
+      mesh->addTriangle(toBullet(spec.mesh.vertices[t[0]]), toBullet(spec.mesh.vertices[t[1]]),
+                        toBullet(spec.mesh.vertices[t[2]]));
+    shape = own(new btBvhTriangleMeshShape(mesh.get(), true));
+    m_meshes.push_back(std::move(mesh));
+  } else if (spec.shape == BodySpec::Shape::HeightField) {
+    // Bullet centres the terrain on its bounding box: the body frame's z = mid-height goes
+    // to the shape's origin.
+    const auto [lo, hi] = std::minmax_element(spec.heights.begin(), spec.heights.end());
+    auto* terrain = new btHeightfieldTerrainShape(spec.columns, spec.rows, spec.heights.data(), *lo, *hi, 2, false);
+    terrain->setLocalScaling(btVector3(spec.spacing.x(), spec.spacing.y(), 1));
+    shape = own(terrain);
+    b.X_UC = Pose3(Mat3::Identity(), Vec3(0, 0, 0.5 * (*lo + *hi)));
   } else if (spec.shape == BodySpec::Shape::Compound) {
     SolidMoments all = transformed(pieceMoments(spec.pieces[0]), spec.pieces[0].X_UP);
     for (std::size_t i = 1; i < spec.pieces.size(); ++i)
@@ -279,6 +350,14 @@ void Runner::addBody(const BodySpec& spec) {
       const PrincipalFrame f = principalFrame(polyhedronMoments(piece.hull), spec.mass);
       b.X_UC = f.X_UC;
       inertia = toBullet(f.moments);
+    } else if (b.dynamic && (piece.kind == Piece::Kind::Sphere || piece.kind == Piece::Kind::Smooth)) {
+      // Spheres, bodies of revolution about z and ellipsoids: the body's own axes are
+      // principal; only the centre of mass may lie off the origin (a cone's, at z = -h/2).
+      const SolidMoments m = pieceMoments(piece);
+      const Mat3 J = inertiaTensor(m, spec.mass);
+      const double size = piece.kind == Piece::Kind::Sphere ? piece.radius : bullet_ext::smoothShapeSize(piece.smooth);
+      b.X_UC = Pose3(Mat3::Identity(), m.centroid.norm() > 1e-9 * size ? m.centroid : Vec3::Zero());
+      inertia = btVector3(J(0, 0), J(1, 1), J(2, 2));
     } else if (b.dynamic && piece.kind == Piece::Kind::Polygon) {
       // A lamina turning about z only: z is a principal axis; the x and y moments (taken
       // without the product of inertia) never act under the angular factor (0, 0, 1).
@@ -510,9 +589,10 @@ bool Runner::checkFinite() {
     if (!b.dynamic) continue;
     const btRigidBody& rb = *b.rb;
     const btTransform& X = rb.getWorldTransform();
+    // Squared norms too: a velocity whose kinetic energy overflows has blown up as well.
     bool finite = toEigen(X.getOrigin()).allFinite() &&
-                  toEigen(rb.getLinearVelocity()).allFinite() &&
-                  toEigen(rb.getAngularVelocity()).allFinite();
+                  std::isfinite(toEigen(rb.getLinearVelocity()).squaredNorm()) &&
+                  std::isfinite(toEigen(rb.getAngularVelocity()).squaredNorm());
     for (int i = 0; i < 3; ++i) finite = finite && toEigen(X.getBasis().getRow(i)).allFinite();
     const std::string who = "body " + b.spec->id.dump() + " (" + b.spec->path + ")";
     if (!finite) {

@@ -3,6 +3,7 @@
 
 #include "json_text.h"
 
+#include <bullet_ext/obj_file.h>
 #include <bullet_ext/world.h>
 
 #include <cmath>
@@ -155,7 +156,40 @@ Piece hullPiece(const json& j, const std::string& path, std::vector<std::string>
   return p;
 }
 
-const char* kShapes3 = "\"box\", \"hull\", \"compound\" or \"plane\"";
+const char* kShapes3 =
+    "\"box\", \"hull\", \"sphere\", \"cylinder\", \"capsule\", \"cone\", \"ellipsoid\", \"compound\", "
+    "\"mesh\", \"heightfield\" or \"plane\"";
+
+// Sphere and the tessellated smooth shapes (axis along the body's z).
+bool roundShape(const std::string& shape) {
+  return shape == "sphere" || shape == "cylinder" || shape == "capsule" || shape == "cone" || shape == "ellipsoid";
+}
+Piece roundPiece(const json& j, const std::string& path, const std::string& shape) {
+  Piece p;
+  if (shape == "sphere") {
+    p.kind = Piece::Kind::Sphere;
+    p.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), join(path, "radius"), " (metres)");
+    return p;
+  }
+  p.kind = Piece::Kind::Smooth;
+  if (shape == "ellipsoid") {
+    const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"), join(path, "radii"),
+                          "[a, b, c]", true);
+    p.smooth = bullet_ext::ellipsoidShape(r);
+  } else {
+    const double r = positive(requireKey(j, "radius", path, "the radius"), join(path, "radius"), " (metres)");
+    const double h =
+        positive(requireKey(j, "half_height", path, "the half height along the body's z"), join(path, "half_height"),
+                 " (metres)");
+    p.smooth = shape == "cylinder" ? bullet_ext::cylinderShape(r, h)
+               : shape == "capsule" ? bullet_ext::capsuleShape(r, h)
+                                    : bullet_ext::coneShape(r, h);
+  }
+  bullet_ext::validateSmoothShape(p.smooth, path);
+  p.margin = margin(j, path);
+  return p;
+}
+
 const char* kShapes2 = "\"polygon\"";
 
 void parseMaterial(const json& body, const std::string& path, BodySpec& b,
@@ -186,10 +220,70 @@ void staticMotionIgnored(const json& body, const BodySpec& b, std::vector<std::s
 }
 
 BodySpec parseBody3(const json& j, const std::string& path, const std::string& shape,
-                    std::vector<std::string>& warnings) {
+                    std::vector<std::string>& warnings, const std::string& baseDir) {
   BodySpec b;
   b.path = path;
   const std::string context = "a \"" + shape + "\" body";
+  if (shape == "mesh" || shape == "heightfield") {
+    // Static environments: the solid a closed mesh bounds, or the region below a height field.
+    if (const json* m = findKey(j, "mass"); m && number(*m, join(path, "mass")) != 0.0) {
+      fail(join(path, "mass"), "a \"" + shape + "\" is a static environment: its mass must be 0 (or absent)");
+    }
+    if (shape == "mesh") {
+      b.shape = BodySpec::Shape::Mesh;
+      const json& f = requireKey(j, "file", path, "the OBJ file of the mesh, relative to the scene file");
+      if (!f.is_string()) fail(join(path, "file"), "expected a file name, got " + show(f));
+      std::string file = f.get<std::string>();
+      if (!file.empty() && file[0] != '/') file = baseDir + "/" + file;
+      b.mesh = bullet_ext::readObjFile(file);
+      // The solid must build (closed, manifold, no zero-area triangle; or a height field).
+      bullet_ext::makeMeshSolid(b.mesh, bullet_ext::defaultMeshSolidDef(), join(path, "file") + " (" + file + ")");
+      warnUnknownKeys(j, {"id", "shape", "file", "mass", "position", "orientation", "material"}, path, context,
+                      warnings);
+    } else {
+      b.shape = BodySpec::Shape::HeightField;
+      const std::string hpath = join(path, "heights");
+      const json& h = requireKey(j, "heights", path, "the rows of heights [[z, ...], ...], rows along y");
+      if (!h.is_array() || h.size() < 2) fail(hpath, "expected at least 2 rows of heights, got " + show(h));
+      for (std::size_t r = 0; r < h.size(); ++r) {
+        const std::string rp = index(hpath, r);
+        if (!h[r].is_array() || h[r].size() < 2) fail(rp, "expected a row of at least 2 heights, got " + show(h[r]));
+        if (r > 0 && h[r].size() != h[0].size()) {
+          fail(rp, "has " + std::to_string(h[r].size()) + " heights, row 0 has " + std::to_string(h[0].size()));
+        }
+        for (std::size_t c = 0; c < h[r].size(); ++c) b.heights.push_back(number(h[r][c], index(rp, c)));
+      }
+      b.rows = static_cast<int>(h.size());
+      b.columns = static_cast<int>(h[0].size());
+      if (const json* sp = findKey(j, "spacing")) b.spacing = vec<2>(*sp, join(path, "spacing"), "[dx, dy]", true);
+      warnUnknownKeys(j, {"id", "shape", "heights", "spacing", "mass", "position", "orientation", "material"}, path,
+                      context, warnings);
+    }
+    Vec3 pos = Vec3::Zero();
+    if (const json* pj = findKey(j, "position")) pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    if (const json* oj = findKey(j, "orientation")) q = quaternion(*oj, join(path, "orientation"));
+    b.X_WU = Pose3(q, pos);
+    parseMaterial(j, path, b, warnings);
+    return b;
+  }
+  if (roundShape(shape)) {
+    b.shape = shape == "sphere" ? BodySpec::Shape::Sphere : BodySpec::Shape::Smooth;
+    b.pieces.push_back(roundPiece(j, path, shape));
+    if (shape == "sphere") {
+      warnUnknownKeys(j, {"id", "shape", "radius", "mass", "position", "orientation", "linear_velocity",
+                          "angular_velocity", "material"},
+                      path, context, warnings);
+    } else if (shape == "ellipsoid") {
+      warnUnknownKeys(j, {"id", "shape", "radii", "margin", "mass", "position", "orientation", "linear_velocity",
+                          "angular_velocity", "material"},
+                      path, context, warnings);
+    } else {
+      warnUnknownKeys(j, {"id", "shape", "radius", "half_height", "margin", "mass", "position", "orientation",
+                          "linear_velocity", "angular_velocity", "material"},
+                      path, context, warnings);
+    }
+  }
   if (shape == "plane") {
     b.shape = BodySpec::Shape::Plane;
     const Vec3 n = vec<3>(requireKey(j, "normal", path, "the plane's normal [nx, ny, nz]"),
@@ -209,7 +303,9 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
                     warnings);
     return b;
   }
-  if (shape == "box") {
+  if (roundShape(shape)) {
+    // Parsed above, with the pose and motion below.
+  } else if (shape == "box") {
     b.shape = BodySpec::Shape::Box;
     b.pieces.push_back(boxPiece(j, path));
     warnUnknownKeys(j,
@@ -334,8 +430,8 @@ BodySpec parseBody2(const json& j, const std::string& path, const std::string& s
   return b;
 }
 
-BodySpec parseBody(const json& j, std::size_t i, int dimension,
-                   std::vector<std::string>& warnings) {
+BodySpec parseBody(const json& j, std::size_t i, int dimension, std::vector<std::string>& warnings,
+                   const std::string& baseDir) {
   const std::string path = index("bodies", i);
   requireObject(j, path, "a body object with a \"shape\"");
   const char* shapes = dimension == 3 ? kShapes3 : kShapes2;
@@ -345,7 +441,7 @@ BodySpec parseBody(const json& j, std::size_t i, int dimension,
          std::string("expected a string, one of ") + shapes + ", got " + show(shape));
   }
   const std::string s = shape.get<std::string>();
-  BodySpec b = dimension == 3 ? parseBody3(j, path, s, warnings) : parseBody2(j, path, s, warnings);
+  BodySpec b = dimension == 3 ? parseBody3(j, path, s, warnings, baseDir) : parseBody2(j, path, s, warnings);
   b.id = i;
   if (const json* id = findKey(j, "id")) {
     if (id->is_string()) {
@@ -501,7 +597,7 @@ std::string show(const json& j) {
   return s;
 }
 
-Scene parseScene(const json& doc) {
+Scene parseScene(const json& doc, const std::string& baseDir) {
   Scene scene;
   std::vector<std::string>& warnings = scene.warnings;
   if (!doc.is_object()) {
@@ -554,7 +650,7 @@ Scene parseScene(const json& doc) {
   }
   std::map<std::string, std::string> ids;
   for (std::size_t i = 0; i < bodies->size(); ++i) {
-    BodySpec b = parseBody((*bodies)[i], i, scene.dimension, warnings);
+    BodySpec b = parseBody((*bodies)[i], i, scene.dimension, warnings, baseDir);
     const std::string key = b.id.dump();
     const auto seen = ids.find(key);
     if (seen != ids.end())

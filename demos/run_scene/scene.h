@@ -9,6 +9,8 @@
 #include <bullet_ext/polygon.h>
 #include <bullet_ext/polyhedron.h>
 #include <bullet_ext/potential.h>
+#include <bullet_ext/mesh_solid.h>
+#include <bullet_ext/tessellation.h>
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -28,7 +30,9 @@ Method parseMethod(const std::string& name, const std::string& path);
 
 // One convex piece: a body's shape, or a compound's child.
 struct Piece {
-  enum class Kind { Box, Hull, Polygon } kind = Kind::Box;
+  enum class Kind { Box, Hull, Polygon, Sphere, Smooth } kind = Kind::Box;
+  double radius = 0.0;                // sphere
+  bullet_ext::SmoothShape smooth;     // cylinder, capsule, cone, ellipsoid (axis along local z)
   Vec3 halfExtents = Vec3::Zero();    // box
   bullet_ext::ConvexPolyhedron hull;  // hull: validated, its vertices are the hull's
   bullet_ext::ConvexPolygon polygon;  // polygon (2D)
@@ -39,7 +43,11 @@ struct Piece {
 struct BodySpec {
   nlohmann::ordered_json id;  // as given (string or number), or the index
   std::string path;           // "bodies[i]"
-  enum class Shape { Box, Hull, Compound, Plane, Polygon } shape = Shape::Box;
+  enum class Shape { Box, Hull, Compound, Plane, Polygon, Sphere, Smooth, Mesh, HeightField } shape = Shape::Box;
+  bullet_ext::TriangleMesh mesh;     // mesh: the OBJ file's triangles, body frame (static only)
+  std::vector<double> heights;       // height field: row-major, rows along y, columns along x
+  int columns = 0, rows = 0;
+  Vec2 spacing = Vec2::Ones();       // grid spacing along x and y; the grid is centred on the origin
   std::vector<Piece> pieces;         // one for box, hull, polygon; the children for compound
   Vec3 planeNormal = Vec3::UnitZ();  // plane: unit normal, solid n·x ≤ planeConstant
   double planeConstant = 0.0;
@@ -78,7 +86,8 @@ struct Scene {
 };
 
 // Throws bullet_ext::InvalidInput whose message starts with the field's path.
-Scene parseScene(const nlohmann::json& doc);
+// Mesh files are read relative to baseDir (the scene file's directory).
+Scene parseScene(const nlohmann::json& doc, const std::string& baseDir = ".");
 
 // A short, readable rendering of a JSON value for messages: [0.1, -1, 0.2], "text", ...
 std::string show(const nlohmann::json& j);

@@ -34,3 +34,10 @@ endif()
 add_executable(bench_world bench_world.cpp)
 target_link_libraries(bench_world PRIVATE bullet_ext::bullet_ext benchmark::benchmark bullet_ext_warnings)
 target_include_directories(bench_world SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
+
+# bench_shapes: spheres against Bullet's sphere-sphere algorithm and our box-box, and
+# tessellated cylinder pairs, in one run.
+#   build-bench/tests/benchmarks/bench_shapes --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+add_executable(bench_shapes bench_shapes.cpp)
+target_link_libraries(bench_shapes PRIVATE bullet_ext::bullet_ext benchmark::benchmark bullet_ext_warnings)
+target_include_directories(bench_shapes SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})

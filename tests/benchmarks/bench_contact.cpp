@@ -26,7 +26,8 @@
 //
 // Shapes: box_box = two boxes of half extents (1, 0.8, 0.6); hullN = two different hulls of
 // N random points on the ellipsoid of radii (1, 0.8, 0.6) (the same point sets for every
-// library); square = two squares of half side 1; poly8 = two random 8-gons on the ellipse
+// library); cylinder_nN = two N-sided cylinder hulls of radius 0.4 and half height 0.3 (ours
+// only: with hull200, cost against size); square = two squares of half side 1; poly8 = two random 8-gons on the ellipse
 // (1, 0.7).
 //
 // Poses: kPoses = 256 per (shape, regime), cycled through, from a fixed seed and a
@@ -413,6 +414,30 @@ Shape3& hullShape(int n) {
   return it->second;
 }
 
+// Two n-sided cylinders (radius 0.4, half height 0.3): the hull of n points on each rim circle,
+// B's rims turned by half a side against A's.
+Shape3& cylinderShape(int n) {
+  static std::map<int, Shape3> cache;
+  auto it = cache.find(n);
+  if (it == cache.end()) {
+    Shape3 x;
+    x.name = "cylinder_n" + std::to_string(n);
+    for (int k = 0; k < n; ++k) {
+      for (const double z : {-0.3, 0.3}) {
+        const double a = 2.0 * kPi * k / n;
+        const double b = a + kPi / n;
+        x.pointsA.emplace_back(0.4 * std::cos(a), 0.4 * std::sin(a), z);
+        x.pointsB.emplace_back(0.4 * std::cos(b), 0.4 * std::sin(b), z);
+      }
+    }
+    x.A = makeConvexHull(x.pointsA, x.name + " A");
+    x.B = makeConvexHull(x.pointsB, x.name + " B");
+    x.seed = kSeed + 500 + static_cast<std::uint64_t>(n);
+    it = cache.emplace(n, std::move(x)).first;
+  }
+  return it->second;
+}
+
 Shape2& squareShape() {
   static Shape2 s = [] {
     Shape2 x;
@@ -780,6 +805,11 @@ void registerAll() {
   registerVariants("BM_Overlap3D/box_box", benchOurs3, &boxShape());
   registerVariants("BM_Overlap3D/hull8", benchOurs3, &hullShape(8));
   registerVariants("BM_Overlap3D/hull20", benchOurs3, &hullShape(20));
+  // Cost against size: cylinders of 16, 32, 64 sides and a hull of 200 points.
+  for (const int n : {16, 32, 64}) {
+    registerVariants("BM_Overlap3D/cylinder_n" + std::to_string(n), benchOurs3, &cylinderShape(n));
+  }
+  registerVariants("BM_Overlap3D/hull200", benchOurs3, &hullShape(200));
   registerVariants("BM_Overlap2D/square", benchOurs2, &squareShape());
   registerVariants("BM_Overlap2D/poly8", benchOurs2, &polyShape(8));
 

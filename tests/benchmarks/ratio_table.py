@@ -57,6 +57,10 @@ INFO = [
      "BM_Overlap3D/hull8/separated_aabb_overlap", "BM_Overlap3D/hull8"),
     ("hull20 separated early-out vs our overlapping hull20",
      "BM_Overlap3D/hull20/separated_aabb_overlap", "BM_Overlap3D/hull20"),
+    # Cost against size (ours only): doubling the sides of a cylinder, and a 200-point hull.
+    ("cylinder n32 vs n16", "BM_Overlap3D/cylinder_n32", "BM_Overlap3D/cylinder_n16"),
+    ("cylinder n64 vs n32", "BM_Overlap3D/cylinder_n64", "BM_Overlap3D/cylinder_n32"),
+    ("hull200 vs hull20", "BM_Overlap3D/hull200", "BM_Overlap3D/hull20"),
 ]
 
 TO_NS = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}

@@ -13,7 +13,27 @@
 // face of B by the half-spaces of A (Sutherland-Hodgman). The surviving polygons are
 // exactly ∂O; each polygon contributes its area vector and moment to its own side, and its
 // cone to the reference point to V and to the centroid. All sums are taken relative to a
-// point on ∂O, so shallow overlaps keep their relative precision.
+// point on ∂O, so shallow overlaps keep their relative precision. Steps:
+//   1-2. early-out: bounding spheres, then the 15-axis test of the bounding boxes;
+//   3. which faces can take part. Two boxes (makeBox) are clipped in each other's frame, where
+//      a plane distance is one subtraction. Bodies of at most 64 faces test every face plane
+//      against every vertex of the other body (a separating-plane early-out whose outcome
+//      also says which planes can cut which face). Larger bodies use locality: for a convex
+//      X holding A (A's bounding sphere ∩ bounding box) that B meets, a point of
+//      X lies in B iff it satisfies the planes of B's faces that meet X; so only B's faces
+//      whose bounding balls meet X are clipped and clip A, and the same with A and B swapped.
+//      Per face, the same argument with X = the face's ball keeps only the other body's faces
+//      whose balls meet it, and a point of the result checked against the other planes
+//      confirms it;
+//   4. clip and integrate;
+//   5. (large bodies) the witness: the sums are exact when A and B meet, which the centroid
+//      of O strictly inside both proves. Failing that, a volume above 8π D² tol (D = twice
+//      the smaller size) proves the bodies apart: an exact centroid lies at least a quarter
+//      of O's least width w inside O, and V ≤ w π D², so it would lie deeper than 2 tol.
+//      Below that volume the unculled pass decides. Without the volume (edge case 5), the
+//      area centroid of G_B strictly inside A is the witness.
+// Cost: boxes and small bodies as above; large bodies one pass over their faces' balls plus
+// the pairs of listed faces, and clips only between faces whose balls meet.
 //
 // Edge cases (numbered as the tests refer to them):
 //   1. Separated or touching (a face plane of either body has the other wholly on or
@@ -23,13 +43,16 @@
 //      counted once, on A's side (a face of B within the tolerance of A's plane is dropped).
 //   3. One body wholly inside the other, or identical bodies at identical poses: ∂O lies on
 //      one body, S_A = S_B = 0 and contained = true: no restoring force (the model's limit).
+//      3b. Large bodies with no face of one body near the other's bounds: one vertex decides
+//      between contained and apart.
 //   4. The tolerance for "on a plane" is kPlaneTolerance times the larger body size.
 //   5. Without the volume (OverlapQuery3::volume false) only G_B is clipped: S_B and M_B are
 //      exact, S_A = -S_B and M_A = -M_B by closure, V and the centroid are not computed, and
 //      contained is not detected.
 //
-// The kernel never allocates and never throws; its scratch is on the stack, sized by the
-// capacity limits of polyhedron.h.
+// The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
+// stack (a few KiB); large bodies use one fixed per-thread buffer sized by the capacity limits
+// of polyhedron.h (about 300 KiB, kept off the stack for threads with small stacks).
 #pragma once
 
 #include <bullet_ext/polyhedron.h>
@@ -70,7 +93,8 @@ Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane
 
 // The early-out alone: true when a cheap test proves A and B do not overlap (bounding
 // spheres; the 15-axis test of their bounding boxes, exact for two boxes; then every face
-// plane of both bodies as a separating axis). False means "maybe overlapping".
+// plane of both bodies as a separating axis, O(F V)). False means "maybe overlapping".
+// computeOverlap3 runs the plane test only for bodies of at most 64 faces.
 bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB);
 
 }  // namespace bullet_ext

@@ -13,6 +13,8 @@
 //   3. the hull has at most kMaxPolyhedronVertices vertices, kMaxPolyhedronFaces faces
 //      and kMaxFaceVertices vertices per face (the kernels' fixed scratch is sized by
 //      these limits, see overlap3d.h).
+// Besides the mass properties, the builders store per-face bounding spheres: the overlap
+// kernel uses them to touch only the faces near the contact.
 #pragma once
 
 #include <bullet_ext/math.h>
@@ -21,11 +23,12 @@
 
 namespace bullet_ext {
 
-// Capacity limits, chosen so that the kernels' stack scratch stays below ~32 KiB:
-// a clipped face holds at most kMaxFaceVertices + kMaxPolyhedronFaces vertices.
-inline constexpr int kMaxPolyhedronVertices = 256;
-inline constexpr int kMaxPolyhedronFaces = 128;
-inline constexpr int kMaxFaceVertices = 64;
+// Capacity limits, large enough for tessellated smooth shapes. The overlap kernel keeps small
+// shapes' scratch on the stack and large shapes' in one fixed per-thread buffer sized by these
+// limits (a clipped face holds at most kMaxFaceVertices + kMaxPolyhedronFaces vertices).
+inline constexpr int kMaxPolyhedronVertices = 2048;
+inline constexpr int kMaxPolyhedronFaces = 1024;
+inline constexpr int kMaxFaceVertices = 256;
 
 // A face plane: points x of the face satisfy n·x = d; n is the outward unit normal.
 struct Plane3 {
@@ -47,11 +50,27 @@ struct ConvexPolyhedron {
   double boundingRadius = 0.0;       // every vertex lies within this of boundingCenter
   double size = 0.0;                 // largest vertex distance from the centroid
 
+  // Per-face bounds (body frame): every vertex of face f lies within faceRadius[f] of
+  // faceCenter[f], the centre of that face's vertex bounding box. The overlap kernel reads them
+  // for bodies of more than 64 faces; code that fills a ConvexPolyhedron itself must set them.
+  std::vector<Vec3> faceCenter;
+  std::vector<double> faceRadius;
+  int maxFaceSize = 0;  // most vertices on one face
+  // Made by makeBox: centred on the body origin, axis-aligned, vertex i at (±h) by the bits of
+  // i (x, y, z), faces -x, +x, -y, +y, -z, +z in that order.
+  bool isBox = false;
+
   int numVertices() const { return static_cast<int>(vertices.size()); }
   int numFaces() const { return static_cast<int>(planes.size()); }
   int faceSize(int f) const { return faceStart[f + 1] - faceStart[f]; }
   const int* face(int f) const { return faceVertices.data() + faceStart[f]; }
 };
+
+// The derived data the kernels read, from the vertices, planes and faces: volume, centroid,
+// bounding box and sphere, size and the per-face bounds. The builders below call it; code
+// that fills a ConvexPolyhedron by hand must call it too (the kernels index the face
+// bounds). It validates nothing: without volume, the centroid is the first vertex.
+void computeDerivedData(ConvexPolyhedron& P);
 
 // The convex hull of a point cloud (body frame). Coplanar facets are merged; interior and
 // duplicate points are dropped. Throws InvalidInput; `what` names the input in messages.

@@ -42,6 +42,21 @@ enum class ContactMethod {
   Penetration,  // penalty on penetration depth: F = kn d^β at Bullet's contact points
 };
 
+// The measure of sphere-sphere and sphere-plane pairs.
+enum class SphereModel {
+  Volume,       // the overlap volume: a lens or a cap (paper §6)
+  Penetration,  // the penetration depth d along the centres (paper §3)
+};
+
+// A body's override of the model its pairs use (setBodyModel). For a pair, Bullet wins over
+// Penetration, which wins over Volume, which wins over Default (the def's choice).
+enum class BodyModel {
+  Default,      // def.method, and def.sphereModel for sphere pairs
+  Volume,       // the overlap-volume model for every pair of this body
+  Penetration,  // §3 for sphere pairs, the penetration baseline for the others
+  Bullet,       // Bullet's own algorithm and rigid contacts (impulses)
+};
+
 enum class PairSelection {
   All,      // every pair of handled shapes
   Flagged,  // pairs where both bodies were flagged with setVolumeContact(body, true)
@@ -77,6 +92,16 @@ struct WorldContactDef {
   // dashpot c S/12 and a twisting spring-dashpot (k_t, c_t) S/6 capped at μ |F_n| r,
   // r = (2/3) sqrt(S/π), with S the patch's projected area |S_B| (contact-model.md §7).
   bool patchDamping = true;
+
+  // Sphere-sphere and sphere-plane pairs under the volume method: lens/cap volume, or the
+  // penetration depth with the law below (F = penetrationKn d^penetrationExponent; 1 linear,
+  // 1.5 Hertz, see hertzConstant in sphere.h).
+  SphereModel sphereModel = SphereModel::Volume;
+
+  // Smooth shapes (btCylinderShape, btCapsuleShape, btConeShape, btMultiSphereShape) are
+  // tessellated once per shape: the largest distance between the surface and its polyhedron,
+  // relative to the shape's size; 0 chooses it from the expected overlap depth (tessellation.h).
+  double tessellationTolerance = 0.0;
 
   // Penetration method: F = penetrationKn d^penetrationExponent per contact point.
   double penetrationKn = 1e7;
@@ -134,6 +159,9 @@ class ContactWorld {
   // Per-body settings (validated; throw InvalidInput).
   virtual void setMaterial(const btCollisionObject* body, const Material& material) = 0;
   virtual void setVolumeContact(const btCollisionObject* body, bool enabled) = 0;
+  // The model this body's pairs use (BodyModel); takes effect from the next step.
+  virtual void setBodyModel(const btCollisionObject* body, BodyModel model) = 0;
+  virtual BodyModel bodyModel(const btCollisionObject* body) const = 0;
   // Persistent state per pair, in bytes (the algorithm object plus its pair state).
   virtual size_t pairStateBytes() const = 0;
   // Problems met during steps (a shape that could not be built, a body wholly inside
