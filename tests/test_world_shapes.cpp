@@ -170,6 +170,26 @@ TEST(MeshGround, OneOverlapAcrossTriangleEdges) {
   EXPECT_NEAR(onMesh.second, onPlane.second, 1e-6 * onPlane.second);
 }
 
+// Regression: a box corner that has just touched a mesh (depth 1e-6 of its size, so almost
+// none of its surface lies inside) was reported as contained, with no force, for a step.
+TEST(MeshGround, JustTouchingCornerIsNotContained) {
+  TriangleMesh tm;
+  tm.vertices = {{-2, -2, 0}, {2, -2, 0}, {2, 2, 0}, {-2, 2, 0}};
+  tm.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const MeshSolid M = makeMeshSolid(tm);
+  const ConvexPolyhedron box = makeBox(Vec3::Constant(0.08));
+  // Corner first: the box turned so that its lowest vertex points down.
+  const Mat3 R = (Eigen::AngleAxisd(0.6155, Vec3::UnitX()) * Eigen::AngleAxisd(M_PI / 4, Vec3::UnitY())).toRotationMatrix();
+  double lowest = 0;
+  for (const Vec3& v : box.vertices) lowest = std::min(lowest, (R * v).z());
+  for (double depth : {1e-7, 1e-6, 1e-3}) {
+    const Overlap3 o = computeOverlapMesh3(box, M, Pose3(R, Vec3(0.1, -0.2, -lowest - depth)));
+    ASSERT_TRUE(o.overlapping) << depth;
+    EXPECT_FALSE(o.contained) << depth;
+    EXPECT_GT(o.S_B.norm(), 0.0) << depth;
+  }
+}
+
 // A sphere rolled across a ridge edge of a height field (two planes meeting at 170°): the
 // force never jumps and never exceeds the larger single-plane force (no doubling at the edge).
 TEST(MeshGround, SphereAcrossARidgeIsSmooth) {

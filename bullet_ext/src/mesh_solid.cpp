@@ -606,10 +606,12 @@ Overlap3 computeOverlapMesh3(const ConvexPolyhedron& A, const MeshSolid& M, cons
     if (!(V > kTouchingVolume * A.volume) || !(V > kCancellation * Vabs)) return out;
     out.volume = V;
     out.p_AC_A = A.centroid + first / V;
-    // Edge case 3: A's surface wholly inside M, or none of it (M inside A).
+    // Edge case 3: A inside M, or M inside A.
     const double total = surfaceArea(A);
-    out.contained =
-        areaA >= (1 - kContainedTolerance) * total || areaA <= kContainedTolerance * total;
+    // (A's surface all inside M, or the area vector nothing but round-off: a corner that
+    // has just touched has little surface inside M, but an area vector of its own size.)
+    out.contained = areaA >= (1 - kContainedTolerance) * total ||
+                    SB.norm() <= kContainedTolerance * std::max(std::abs(areaA), areaB);
   } else {
     // Edge case 5: overlapping when mesh triangles lie inside A.
     if (!(areaB > kTouchingVolume * A.size * A.size)) return out;

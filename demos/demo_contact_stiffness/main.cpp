@@ -12,6 +12,8 @@
 #include <fstream>
 #include <iostream>
 
+#include "../common/gnuplot.h"
+
 namespace {
 
 using namespace bullet_ext;
@@ -96,16 +98,7 @@ int main(int argc, char** argv) {
         "plot for [i=1:3] for [j=1:3] '" + csvPath +
         "' using 3:(strcol(1) eq word(M,i) && strcol(2) eq word(C,j) ? $4 : 1/0) with lines lw 2 lc i dt j "
         "title word(M,i).' '.word(C,j)\n";
-    FILE* gp = popen("gnuplot", "w");
-    if (!gp) {
-      std::cerr << "gnuplot not found\n";
-      return 2;
-    }
-    std::fputs(script.c_str(), gp);
-    if (pclose(gp) != 0) {
-      std::cerr << "gnuplot failed\n";
-      return 2;
-    }
+    if (!demos::runGnuplot(script)) return 2;
   }
   return 0;
 }

@@ -32,6 +32,8 @@
 #include <iostream>
 #include <random>
 
+#include "../common/gnuplot.h"
+
 namespace {
 
 using namespace bullet_ext;
@@ -511,16 +513,7 @@ int main(int argc, char** argv) {
         "set arrow from graph 0, first 0.01 to graph 1, first 0.01 nohead dt 2\n"
         "plot " +
         plots + "\n";
-    FILE* gp = popen("gnuplot", "w");
-    if (!gp) {
-      std::cerr << "gnuplot not found\n";
-      return 2;
-    }
-    std::fputs(script.c_str(), gp);
-    if (pclose(gp) != 0) {
-      std::cerr << "gnuplot failed on this script:\n" << script;
-      return 2;
-    }
+    if (!demos::runGnuplot(script)) return 2;
   }
   return 0;
 }
