@@ -217,6 +217,25 @@ TEST(MeshGround, SphereAcrossARidgeIsSmooth) {
   EXPECT_LT(worstExcess, 1e-9);
 }
 
+// The penetration baseline on smooth shapes takes only a cone's margin off Bullet's depths
+// (Bullet's cylinder surface is the geometric one): an upright cylinder rests at m g / (N kn).
+TEST(SmoothShapesPenetration, CylinderRestsAtItsStaticDepth) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* c = W.add(new btCylinderShapeZ(btVector3(0.1, 0.1, 0.15)), 1.0, pose(btVector3(0, 0, 0.15)));
+  c->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = defaultWorldContactDef();
+  def.method = ContactMethod::Penetration;
+  def.penetrationKn = 1e6;
+  def.restitution = 0.3;
+  auto cw = install(W.world(), def);
+  for (int i = 0; i < 20000; ++i) W.world().stepSimulation(1e-4, 0, 1e-4);
+  const double N = static_cast<double>(cw->contacts().size());
+  ASSERT_GE(N, 1.0);
+  const double depth = 0.15 - c->getWorldTransform().getOrigin().z();
+  EXPECT_NEAR(depth, 9.81 / (N * 1e6), 0.05 * 9.81 / (N * 1e6));
+}
+
 // Resting depth on a plane under gravity: §3 kn d^β = m g; the cap's linear potential
 // kn π (2R d - d²) = m g.
 TEST(SpheresResting, StaticDepthOnAPlane) {

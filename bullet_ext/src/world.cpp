@@ -171,7 +171,9 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
       e.polyhedron = std::move(t.polyhedron);
       e.smooth = true;
       e.resolution = t.segments;
-      e.skin = s->getMargin();
+      // Bullet's cylinder, capsule and multi-sphere surfaces are the geometric ones (their
+      // margins are inside); its cone is inflated by its margin, which the depths lose.
+      e.skin = s->getShapeType() == CONE_SHAPE_PROXYTYPE ? s->getMargin() : 0.0;
       break;
     }
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
