@@ -21,8 +21,11 @@
 // come back. The handle must not outlive the world.
 //
 // Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
-// the hull of its scaled points, its margin does not count. A shape's polyhedron is built
-// on first use and rebuilt when its local scaling changes.
+// the hull of its scaled points, its margin does not count; a sphere is exact; cylinders,
+// capsules, cones and multi-spheres are tessellated once (bullet_smooth_shapes.h); a
+// btBvhTriangleMeshShape or btHeightfieldTerrainShape is the solid it bounds (bullet_mesh.h).
+// A shape's polyhedron is built on first use and rebuilt when its local scaling changes.
+// Which kernel serves which pair: README, "Which algorithm handles which pair".
 #pragma once
 
 #include <bullet_ext/contact.h>
@@ -146,7 +149,7 @@ struct ContactReport {
   Vec3 point = Vec3::Zero();
   Vec3 normal = Vec3::Zero();      // pushes A out of B
   Vec3 force_on_A = Vec3::Zero();  // total: model, damping and friction
-  double volume = 0.0;
+  double volume = 0.0;             // the overlap measure: volume (area in 2D), depth under §3
   bool contained = false;
 };
 
