@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 
 #include "number_text.h"
 
@@ -280,12 +279,14 @@ Overlap3 computeOverlapPolyhedronSphere(const ConvexPolyhedron& A, double R, con
   // centre nearly lies on.
   const double tau = 1e-6 * R;
   int onPlanes = 0;
+  bool inside = true;  // c on the inner side of every face plane
   for (const Plane3& pl : A.planes) {
     const double h = pl.d - pl.n.dot(c);
     if (h <= -R) return o;
     if (std::abs(h) <= tau) ++onPlanes;
+    if (h < 0) inside = false;
   }
-  SphereSums sums = sphereSums(A, R, c, centreInside(A, c));
+  SphereSums sums = sphereSums(A, R, c, inside);
   // A centre on (or within τ of) an edge line or a vertex: the per-face solid angles there
   // depend on how the centre approaches, and round-off in them does not cancel. V is smooth
   // in c (its gradient is S_B), so it is taken from two centres c ± δw off those planes by
@@ -317,7 +318,6 @@ Overlap3 computeOverlapPolyhedronSphere(const ConvexPolyhedron& A, double R, con
   const double V = sums.V;
   // Edge case 1: touching. The face terms are O(R³) each and cancel to V, so a V within their
   // round-off (or a centre outside A whose sphere meets no face of A) is a touch.
-  const bool inside = centreInside(A, c);
   if (!inside && sums.areaSum == 0.0) return Overlap3();
   const double roundOff = 64.0 * std::numeric_limits<double>::epsilon() * R * R * R * sums.cutFaces;
   if (!(V > kTouchingVolume * std::min(A.volume, sphereVolume(R))) || !(V > roundOff)) return Overlap3();

@@ -155,7 +155,6 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
         const SimplifiedHull h = simplifiedHull(hull, tessellationTolerance > 0 ? tessellationTolerance : 1e-3);
         e.polyhedron = h.polyhedron;
         e.smooth = h.simplified;
-        e.resolution = h.pointsUsed;
       }
       e.skin = s->getMargin();
       break;
@@ -170,7 +169,6 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
       Tessellation t = makeSmoothPolyhedron(*s, def);
       e.polyhedron = std::move(t.polyhedron);
       e.smooth = true;
-      e.resolution = t.segments;
       // Bullet's cylinder, capsule and multi-sphere surfaces are the geometric ones (their
       // margins are inside); its cone is inflated by its margin, which the depths lose.
       e.skin = s->getShapeType() == CONE_SHAPE_PROXYTYPE ? s->getMargin() : 0.0;

@@ -35,7 +35,6 @@ struct ShapeEntry {
   double radius = 0.0;        // sphere, centred on the shape's origin
   std::shared_ptr<const MeshSolid> mesh;  // static triangle mesh or height field: the solid it bounds
   bool smooth = false;        // a tessellated smooth shape (its polyhedron approximates it)
-  int resolution = 0;         // tessellated shapes: the resolution used
   // The shape's bounding sphere in its own frame (every kind but the plane).
   Vec3 boundingCenter() const {
     if (kind == Kind::Sphere) return Vec3::Zero();
