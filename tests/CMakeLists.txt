@@ -53,3 +53,11 @@ if(BULLET_EXT_DEMOS)
   target_link_libraries(test_run_scene PRIVATE nlohmann_json::nlohmann_json)
   add_dependencies(test_run_scene run_scene)
 endif()
+
+# The libccd penetration kernels (MPR, GJK-EPA) on polyhedra.
+bullet_ext_test(test_penetration)
+
+# Where point methods fail: every method on each documented case (demos/demo_stability).
+if(BULLET_EXT_DEMOS)
+  add_subdirectory(stability)
+endif()

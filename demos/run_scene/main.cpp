@@ -32,7 +32,8 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
   stepSimulation(substeps*dt, substeps, dt): "steps" still counts steps of dt.
   "sleeping": false keeps every body awake (Bullet's deactivation is on by default).
   contact.method: "volume" (the overlap-volume model), "penetration" (a penalty
-  kn d^exponent at Bullet's contact points), "bullet" (Bullet's own contacts and impulse
+  kn d^exponent at Bullet's contact points), "penetration_mpr" (the same penalty at the
+  one point per pair of libccd's MPR), "bullet" (Bullet's own contacts and impulse
   solver, untouched; restitution and friction become the bodies' Bullet values, which
   Bullet multiplies per pair). potential: phi(V) = kn V (linear), (2/3) kn V^1.5 (hertz),
   kn V^m / m (power); V the overlap volume (3D) or area (2D).
@@ -111,7 +112,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("scene", input, "scene file (JSON), or - for standard input")->required();
   app.add_option("--method", method, "contact method, overriding the file's contact.method")
-      ->check(CLI::IsMember({"volume", "bullet", "penetration"}));
+      ->check(CLI::IsMember({"volume", "bullet", "penetration", "penetration_mpr"}));
   app.add_option("--out", csv, "write the energy-ledger series to this CSV file");
   app.add_option("--dt", dt, "time step in seconds, overriding the file's dt")
       ->check(CLI::PositiveNumber);

@@ -124,13 +124,7 @@ SolidMoments pieceMoments(const Piece& p) {
   return {};
 }
 
-struct Row {
-  long long step = 0;
-  double kinetic = 0, gravity = 0, contact = 0, dissipated = 0, total = 0;
-  int contacts = 0;
-  Vec3 p = Vec3::Zero(), L = Vec3::Zero();
-  double dissipatedDamping = 0, dissipatedFriction = 0, maxOverlapRatio = 0, criticalDt = 0;
-};
+using Row = SeriesRow;
 
 const char* kCsvHeader =
     "step,time,kinetic,potential_gravity,potential_contact,dissipated,total,contacts,px,py,pz,Lx,"
@@ -165,7 +159,7 @@ class Runner {
 
   // Throws InvalidInput (field-prefixed) when the library refuses the scene.
   void build();
-  int run(std::ostream& out);
+  RunResult run();
 
  private:
   struct Body {
@@ -199,7 +193,8 @@ class Runner {
   void fromLedger(const bullet_ext::EnergyLedger& e, Row& r) const;
   void direct(Row& r);  // everything computed here: the bullet method, or a blown-up run
   void track(double E);
-  void writeRow(const Row& r);
+  void writeRow(Row r);
+  void reportBodies();
   bool checkFinite();
   void progress(bool final);
   ojson bodySummary(const Body& b) const;
@@ -407,6 +402,7 @@ void Runner::build() {
     bullet_ext::WorldContactDef def = bullet_ext::defaultWorldContactDef();
     def.method = c.method == Method::Volume ? bullet_ext::ContactMethod::Volume
                                             : bullet_ext::ContactMethod::Penetration;
+    if (c.method == Method::PenetrationMpr) def.penetrationDetector = bullet_ext::PenetrationDetector::Mpr;
     def.potential = c.potential;
     def.restitution = c.restitution;
     def.friction = c.friction;
@@ -443,6 +439,25 @@ void Runner::build() {
   }
   m_world.setInternalTickCallback(&Runner::preTick, this, true);
   m_world.setInternalTickCallback(&Runner::postTick, this, false);
+  if (m_opt.hooks.onBuilt) {
+    std::vector<btRigidBody*> bodies;
+    for (const Body& b : m_bodies) bodies.push_back(b.rb.get());
+    m_opt.hooks.onBuilt(m_world, m_contact.get(), bodies);
+  }
+}
+
+void Runner::reportBodies() {
+  std::vector<BodyState> states;
+  states.reserve(m_bodies.size());
+  for (const Body& b : m_bodies) {
+    const Pose3 X_WC = bullet_ext::toPose(b.rb->getWorldTransform());
+    BodyState st;
+    st.X_WU = X_WC * b.X_UC.inverse();
+    st.w = toEigen(b.rb->getAngularVelocity());
+    st.v = toEigen(b.rb->getLinearVelocity()) + st.w.cross(st.X_WU.p - X_WC.p);
+    states.push_back(st);
+  }
+  m_opt.hooks.onBodies(m_done, states);
 }
 
 void Runner::momenta(Vec3& p, Vec3& L) const {
@@ -522,14 +537,16 @@ void Runner::track(double E) {
   m_maxErr = std::max(m_maxErr, std::abs(E - m_E0) / scale);
 }
 
-void Runner::writeRow(const Row& r) {
+void Runner::writeRow(Row r) {
+  r.time = static_cast<double>(r.step) * m_scene.dt;
+  if (m_opt.hooks.onRow) m_opt.hooks.onRow(r);
   if (!m_csv.is_open()) return;
   char line[1024];
   std::snprintf(line, sizeof line,
                 "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%."
                 "17g,%.17g,%."
                 "17g,%.17g\n",
-                r.step, static_cast<double>(r.step) * m_scene.dt, r.kinetic, r.gravity, r.contact,
+                r.step, r.time, r.kinetic, r.gravity, r.contact,
                 r.dissipated, r.total, r.contacts, r.p.x(), r.p.y(), r.p.z(), r.L.x(), r.L.y(),
                 r.L.z(), r.dissipatedDamping, r.dissipatedFriction, r.maxOverlapRatio,
                 r.criticalDt);
@@ -582,6 +599,8 @@ void Runner::onPostTick() {
     if (m_done % m_scene.outputEvery == 0 && m_done < m_scene.steps) writeRow(r);
   }
   if (!m_blewUp) checkFinite();
+  const RunHooks& h = m_opt.hooks;
+  if (h.onBodies && h.bodiesEvery > 0 && m_done % h.bodiesEvery == 0) reportBodies();
 }
 
 bool Runner::checkFinite() {
@@ -651,7 +670,7 @@ ojson Runner::bodySummary(const Body& b) const {
   return j;
 }
 
-int Runner::run(std::ostream& out) {
+RunResult Runner::run() {
   if (!m_opt.quiet) {
     for (const std::string& w : m_scene.warnings)
       m_err << "run_scene: " << m_opt.source << ": warning: " << w << "\n";
@@ -660,7 +679,11 @@ int Runner::run(std::ostream& out) {
     m_csv.open(m_opt.csvPath, std::ios::binary | std::ios::trunc);
     if (!m_csv) {
       m_err << "run_scene: cannot write " << m_opt.csvPath << "\n";
-      return kExitBadScene;
+      RunResult bad;
+      bad.exitStatus = kExitBadScene;
+      bad.summary["status"] = "bad_scene";
+      bad.summary["error"] = "cannot write " + m_opt.csvPath;
+      return bad;
     }
     m_csv << kCsvHeader << "\n";
   }
@@ -752,24 +775,41 @@ int Runner::run(std::ostream& out) {
     for (std::size_t i = m_scene.warnings.size(); i < warnings.size(); ++i)
       m_err << "run_scene: " << m_opt.source << ": warning: " << warnings[i] << "\n";
   }
-  out << s.dump(-1, ' ', false, ojson::error_handler_t::replace) << "\n" << std::flush;
-  return m_blewUp ? kExitBlewUp : kExitOk;
+  RunResult result;
+  result.exitStatus = m_blewUp ? kExitBlewUp : kExitOk;
+  result.summary = std::move(s);
+  return result;
 }
 
 }  // namespace
 
-int runScene(const Scene& scene, const RunOptions& opt, std::ostream& out, std::ostream& err) {
+RunResult runSceneCollect(const Scene& scene, const RunOptions& opt, std::ostream& err) {
+  RunResult failed;
   try {
     auto runner = std::make_unique<Runner>(scene, opt, err);
     runner->build();
-    return runner->run(out);
+    return runner->run();
   } catch (const bullet_ext::InvalidInput& e) {
     err << "run_scene: " << opt.source << ": " << e.what() << "\n";
-    return kExitBadScene;
+    failed.exitStatus = kExitBadScene;
+    failed.summary["status"] = "bad_scene";
+    failed.summary["error"] = e.what();
   } catch (const std::exception& e) {
     err << "run_scene: " << opt.source << ": internal error: " << e.what() << "\n";
-    return kExitBlewUp;
+    failed.exitStatus = kExitBlewUp;
+    failed.summary["status"] = "blew_up";
+    failed.summary["error"] = std::string("internal error: ") + e.what();
   }
+  return failed;
+}
+
+int runScene(const Scene& scene, const RunOptions& opt, std::ostream& out, std::ostream& err) {
+  const RunResult r = runSceneCollect(scene, opt, err);
+  // A scene that never ran prints no summary (its problem went to `err`).
+  if (r.summary.contains("method")) {
+    out << r.summary.dump(-1, ' ', false, ojson::error_handler_t::replace) << "\n" << std::flush;
+  }
+  return r.exitStatus;
 }
 
 }  // namespace run_scene

@@ -499,7 +499,8 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   if (const json* m = findKey(*cj, "method")) {
     if (!m->is_string()) {
       fail("contact.method",
-           "expected a string (\"volume\", \"bullet\" or \"penetration\"), got " + show(*m));
+           "expected a string (\"volume\", \"bullet\", \"penetration\" or \"penetration_mpr\"), got " +
+               show(*m));
     }
     c.method = parseMethod(m->get<std::string>(), "contact.method");
   }
@@ -554,6 +555,8 @@ const char* methodName(Method m) {
       return "bullet";
     case Method::Penetration:
       return "penetration";
+    case Method::PenetrationMpr:
+      return "penetration_mpr";
   }
   return "?";
 }
@@ -562,8 +565,9 @@ Method parseMethod(const std::string& name, const std::string& path) {
   if (name == "volume") return Method::Volume;
   if (name == "bullet") return Method::Bullet;
   if (name == "penetration") return Method::Penetration;
+  if (name == "penetration_mpr") return Method::PenetrationMpr;
   fail(path, "unknown method " + show(json(name)) +
-                 " (expected \"volume\", \"bullet\" or \"penetration\")");
+                 " (expected \"volume\", \"bullet\", \"penetration\" or \"penetration_mpr\")");
 }
 
 std::string show(const json& j) {

@@ -23,9 +23,15 @@ using bullet_ext::Pose3;
 using bullet_ext::Vec2;
 using bullet_ext::Vec3;
 
-enum class Method { Volume, Bullet, Penetration };
+enum class Method {
+  Volume,          // the overlap-volume model
+  Bullet,          // Bullet's own contacts and impulse solver
+  Penetration,     // penalty on depth at Bullet's contact points (GJK/EPA, box-box clipping)
+  PenetrationMpr,  // penalty on depth at libccd MPR's one point per pair
+};
 const char* methodName(Method m);
-// "volume" | "bullet" | "penetration"; throws InvalidInput naming `path` otherwise.
+// "volume" | "bullet" | "penetration" | "penetration_mpr"; throws InvalidInput naming `path`
+// otherwise.
 Method parseMethod(const std::string& name, const std::string& path);
 
 // One convex piece: a body's shape, or a compound's child.

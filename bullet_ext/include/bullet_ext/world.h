@@ -60,6 +60,12 @@ enum class BodyModel {
   Bullet,       // Bullet's own algorithm and rigid contacts (impulses)
 };
 
+// Where the penetration baseline takes its contact points from.
+enum class PenetrationDetector {
+  Bullet,  // Bullet's own algorithm for the pair: GJK with EPA, box-box clipping, a manifold
+  Mpr,     // libccd's Minkowski portal refinement: one point per pair, the pair's polyhedra
+};
+
 enum class PairSelection {
   All,      // every pair of handled shapes
   Flagged,  // pairs where both bodies were flagged with setVolumeContact(body, true)
@@ -109,6 +115,7 @@ struct WorldContactDef {
   // Penetration method: F = penetrationKn d^penetrationExponent per contact point.
   double penetrationKn = 1e7;
   double penetrationExponent = 1.0;
+  PenetrationDetector penetrationDetector = PenetrationDetector::Bullet;
 
   // Energy ledger (kinetic, gravitational, contact, dissipated) each step.
   bool computeEnergy = true;

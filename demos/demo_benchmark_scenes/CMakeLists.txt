@@ -1,0 +1,3 @@
+add_executable(demo_benchmark_scenes main.cpp)
+target_link_libraries(demo_benchmark_scenes PRIVATE run_scene_core CLI11::CLI11 bullet_ext_warnings)
+install(TARGETS demo_benchmark_scenes RUNTIME DESTINATION bin)

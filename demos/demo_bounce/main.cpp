@@ -1,0 +1,2 @@
+// Placeholder: replaced by the demo.
+int main() { return 1; }

@@ -1,0 +1,2 @@
+// Placeholder: replaced by the stability cases.
+#include "stability_cases.h"

@@ -1,0 +1,3 @@
+add_executable(test_stability test_stability.cpp)
+target_link_libraries(test_stability PRIVATE stability_cases GTest::gtest_main bullet_ext_warnings)
+gtest_discover_tests(test_stability DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,3 @@
+// Placeholder: replaced by the stability suite.
+#include <gtest/gtest.h>
+TEST(Stability, Placeholder) { GTEST_SKIP() << "placeholder"; }
