@@ -17,6 +17,7 @@ add_library(bullet_ext
   src/contact_dynamics.cpp
   src/volume_algorithm.cpp
   src/world.cpp
+  src/penetration.cpp
 )
 add_library(bullet_ext::bullet_ext ALIAS bullet_ext)
 # Convex decomposition of closed triangle meshes: Bullet's HACD (Debian libbullet-extras-dev).
@@ -28,6 +29,13 @@ target_compile_definitions(bullet_ext PUBLIC BT_USE_DOUBLE_PRECISION)
 target_include_directories(bullet_ext SYSTEM PUBLIC ${BULLET_INCLUDE_DIRS})
 target_link_libraries(bullet_ext PUBLIC Eigen3::Eigen ${BULLET_LINK_LIBRARIES}
                       PRIVATE ${BULLET_EXT_HACD_LIBRARY} $<BUILD_INTERFACE:bullet_ext_warnings>)
+# Penetration depth (penetration.h): libccd (Debian libccd-dev, double precision), found by
+# pkg-config in the top-level CMakeLists. Linked by its full paths, as HACD is, so that the
+# exported package needs no imported target for it.
+if(CCD_INCLUDE_DIRS)
+  target_include_directories(bullet_ext SYSTEM PRIVATE ${CCD_INCLUDE_DIRS})
+endif()
+target_link_libraries(bullet_ext PRIVATE ${CCD_LINK_LIBRARIES})
 # The force stage computes the pairs' overlaps in parallel with OpenMP when it is available.
 find_package(OpenMP)
 if(BULLET_EXT_OPENMP AND OpenMP_CXX_FOUND)

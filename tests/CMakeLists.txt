@@ -57,6 +57,15 @@ endif()
 # The libccd penetration kernels (MPR, GJK-EPA) on polyhedra.
 bullet_ext_test(test_penetration)
 
+# The headless demos: --help and a --quick run of each (runs the built binaries).
+if(BULLET_EXT_DEMOS)
+  bullet_ext_test(test_demos)
+  target_compile_definitions(test_demos PRIVATE DEMOS_BIN_DIR="${PROJECT_BINARY_DIR}/demos")
+  target_link_libraries(test_demos PRIVATE nlohmann_json::nlohmann_json)
+  add_dependencies(test_demos demo_closed_path_2d demo_closed_path_3d demo_corner_impact demo_normal_sweep
+                   demo_bounce demo_stack demo_pile demo_benchmark_scenes demo_pareto demo_stability)
+endif()
+
 # Where point methods fail: every method on each documented case (demos/demo_stability).
 if(BULLET_EXT_DEMOS)
   add_subdirectory(stability)

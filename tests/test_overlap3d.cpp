@@ -532,6 +532,23 @@ TEST(Overlap3DLarge, CylindersAndBigHullsMatchTheUnculledReference) {
   }
 }
 
+// Long crossed cylinders: their side faces are long thin strips whose bounding balls reach
+// far past the contact, so the culled pass also tests the faces' boxes (axis-aligned, then
+// oriented). Regression: those box tests must never drop a face of the overlap.
+TEST(Overlap3DLarge, LongCrossedCylindersMatchTheUnculledReference) {
+  const ConvexPolyhedron C = cylinderHull(96, 0.3, 0.6, 0.0);
+  ASSERT_GT(C.numFaces(), 64);
+  const Mat3 crossed = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()).toRotationMatrix();
+  int trial = 0;
+  for (const double angle : {0.0, 0.13, -0.29, 0.7}) {
+    for (const double depth : {0.006, 0.06}) {
+      const Mat3 R_AB = Eigen::AngleAxisd(angle, Vec3::UnitZ()).toRotationMatrix() * crossed;
+      const Pose3 X_AB(R_AB, Vec3(0.01, 0.6 - depth, -0.02));
+      expectMatchesReference(C, C, X_AB, "crossed trial " + std::to_string(trial++));
+    }
+  }
+}
+
 // Moving B away from A through first touch: every step agrees with the reference, including
 // the apart steps whose bounds still overlap (the culled pass must report nothing there).
 TEST(Overlap3DLarge, ApproachThroughFirstTouch) {

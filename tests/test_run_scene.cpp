@@ -724,6 +724,60 @@ TEST(RunSceneErrors, UnknownKeysWarnButRun) {
   EXPECT_TRUE(runDoc(scene, "--quiet").err.empty());
 }
 
+// contact.tessellation_tolerance reaches the contact world: a cylinder lying on its side,
+// pressed δ into a plane, at rest without gravity. Its initial energy is φ(V) of its
+// polyhedron's overlap, and the exact cylinder's is kn V²/2 (power m = 2) with V the
+// circular segment L (R² acos((R - δ)/R) - (R - δ) sqrt(2Rδ - δ²)). A fine tolerance comes
+// close to it and a coarse one does not; bad values are refused naming the field.
+TEST(RunSceneContact, TessellationToleranceIsHonouredAndChecked) {
+  const double R = 0.1, h = 0.15, delta = 0.1 * R, kn = 1e9;
+  const double pi = std::acos(-1.0);
+  auto scene = [&](const json* tolerance) {
+    json s = {{"dt", 1e-5},
+              {"steps", 1},
+              {"gravity", {0, 0, 0}},
+              {"contact",
+               {{"method", "volume"}, {"potential", {{"model", "power"}, {"kn", kn}, {"m", 2}}}}},
+              {"bodies",
+               {{{"id", "floor"}, {"shape", "plane"}, {"normal", {0, 0, 1}}, {"constant", 0.0}},
+                {{"id", "drum"},
+                 {"shape", "cylinder"},
+                 {"radius", R},
+                 {"half_height", h},
+                 {"mass", 1.0},
+                 {"position", {0.01, -0.02, R - delta}},
+                 {"orientation", {0.0, std::sin(pi / 4), 0.0, std::cos(pi / 4)}}}}}};
+    if (tolerance) s["contact"]["tessellation_tolerance"] = *tolerance;
+    return s;
+  };
+  const double V =
+      2 * h *
+      (R * R * std::acos((R - delta) / R) - (R - delta) * std::sqrt(2 * R * delta - delta * delta));
+  const double exact = 0.5 * kn * V * V;
+  auto energy = [&](const json* tolerance) {
+    const SceneRun r = runDoc(scene(tolerance));
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(warningsOf(r.summary), "");
+    return num(r.summary["energy_initial"]);
+  };
+  const json fine = 1e-3, coarse = 0.2, automatic = 0.0;
+  const double eFine = energy(&fine), eCoarse = energy(&coarse);
+  EXPECT_NEAR(eFine, exact, 0.02 * exact);
+  EXPECT_GT(std::abs(eCoarse - exact), 0.1 * exact) << eCoarse << " vs " << exact;
+  // Absent is 0 (automatic).
+  EXPECT_EQ(energy(nullptr), energy(&automatic));
+
+  for (const json& bad : {json(-0.01), json(0.5), json("fine"), json(nullptr)}) {
+    SCOPED_TRACE(bad.dump());
+    const SceneRun r = runDoc(scene(&bad));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_NE(r.err.find("contact.tessellation_tolerance: expected a number in [0, 0.5)"),
+              std::string::npos)
+        << r.err;
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Mass properties and frames: checked against closed forms through the initial energy
 

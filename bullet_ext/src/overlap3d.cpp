@@ -91,18 +91,11 @@ struct Integrator {
   }
 };
 
-// The bodies' bounding boxes (each in its own frame) as oriented boxes: the 15 axes of the
-// separating-axis test, 3 face normals of each and the 9 cross products of their edges. For
-// an axis L the boxes are apart when |T·L| > r_A(L) + r_B(L), with T the centre offset and
-// r the box's projected radius, r(L) = Σ_k h_k |e_k·L|. The boxes contain the bodies, so
-// apart boxes prove apart bodies; for two boxes the test is exact.
-bool boundingBoxesApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
-  const Mat3& R = X_AB.R;
-  const Vec3 T = X_AB * B.boundingCenter - A.boundingCenter;
-  const Vec3& a = A.boxHalfExtents;
-  const Vec3& b = B.boxHalfExtents;
-  // |R| padded so that near-parallel edges (a cross product near zero) never claim a gap.
-  const Mat3 absR = R.cwiseAbs().array() + 1e-12;
+// Two oriented boxes: half extents a about A's origin along A's axes, half extents b about T
+// (in A) along the columns of R, absR = |R| padded. The 15 axes of the separating-axis test,
+// 3 face normals of each and the 9 cross products of their edges: for an axis L the boxes are
+// apart when |T·L| > r_A(L) + r_B(L), r the box's projected radius, r(L) = Σ_k h_k |e_k·L|.
+bool boxesApart(const Vec3& a, const Vec3& b, const Mat3& R, const Mat3& absR, const Vec3& T) {
   // A's face normals.
   for (int i = 0; i < 3; ++i)
     if (std::abs(T[i]) > a[i] + absR.row(i).dot(b)) return true;
@@ -120,6 +113,16 @@ bool boundingBoxesApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     }
   }
   return false;
+}
+
+// |R| padded so that near-parallel edges (a cross product near zero) never claim a gap.
+Mat3 paddedAbs(const Mat3& R) { return R.cwiseAbs().array() + 1e-12; }
+
+// The bodies' bounding boxes, each in its own frame. They contain the bodies, so apart boxes
+// prove apart bodies; for two boxes the test is exact.
+bool boundingBoxesApart(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
+  return boxesApart(A.boxHalfExtents, B.boxHalfExtents, X_AB.R, paddedAbs(X_AB.R),
+                    X_AB * B.boundingCenter - A.boundingCenter);
 }
 
 // Steps 1-2: bounding spheres, then bounding boxes.
@@ -145,6 +148,11 @@ bool ballMeetsBounds(const Vec3& c, double r, const ConvexPolyhedron& P) {
   if (rel.squaredNorm() > R * R) return false;
   const Vec3 out = (rel.cwiseAbs() - P.boxHalfExtents).cwiseMax(0.0);
   return out.squaredNorm() <= r * r;
+}
+
+// Does the box (c, e) meet P's bounding box (P's frame)?
+bool boxMeetsBounds(const Vec3& c, const Vec3& e, const ConvexPolyhedron& P) {
+  return ((c - P.boundingCenter).cwiseAbs() - P.boxHalfExtents - e).maxCoeff() <= 0.0;
 }
 
 // Results about A's origin, or nothing for a touching pair (edge case 1).
@@ -176,17 +184,21 @@ Overlap3 finishOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
   return out;
 }
 
-// The listed faces of one body, packed for the pair loops: ball centre and radius, plane, all in
-// A's frame.
+// The listed faces of one body, packed for the pair loops: ball centre and radius, the half
+// extents of a box about the same centre that holds the face, plane, all in A's frame.
 template <int MaxF>
 struct PackedFaces {
   int count;
-  double cx[MaxF], cy[MaxF], cz[MaxF], r[MaxF], nx[MaxF], ny[MaxF], nz[MaxF], d[MaxF];
-  void push(const Vec3& c, double radius, const Vec3& n, double offset) {
+  double cx[MaxF], cy[MaxF], cz[MaxF], r[MaxF], ex[MaxF], ey[MaxF], ez[MaxF], nx[MaxF], ny[MaxF], nz[MaxF],
+      d[MaxF];
+  void push(const Vec3& c, double radius, const Vec3& e, const Vec3& n, double offset) {
     cx[count] = c.x();
     cy[count] = c.y();
     cz[count] = c.z();
     r[count] = radius;
+    ex[count] = e.x();
+    ey[count] = e.y();
+    ez[count] = e.z();
     nx[count] = n.x();
     ny[count] = n.y();
     nz[count] = n.z();
@@ -210,6 +222,7 @@ struct LargeScratch {
   PackedFaces<kMaxPolyhedronFaces> qA, qB;  // the listed faces, in A
   Vec3 cB[kMaxPolyhedronFaces];             // B's face centres in A (of listed faces)
   Vec3 nB[kMaxPolyhedronFaces];             // B's face normals in A (of listed faces)
+  Vec3 eB[kMaxPolyhedronFaces];             // half extents of boxes holding B's faces, in A
   Vec3 vB[kMaxPolyhedronVertices];          // B's vertices in A
   uint32_t stamp[kMaxPolyhedronVertices];   // vB[j] is valid when stamp[j] == generation
   uint32_t generation;
@@ -231,31 +244,37 @@ constexpr double kPi = 3.14159265358979323846;
 // plane tolerance, so that a face left out is well clear of the region it was tested against.
 constexpr double kCullPad = 1e-6;
 
-// Clip one face (bounding ball c, r) by the other body's listed faces Q and integrate it. By the
-// locality argument with X = the face's ball, when the other body meets the ball only the
-// planes of Q's faces whose balls meet it matter: of those, one with the ball wholly inside
-// leaves the face alone, one with it wholly outside removes the face, the others clip it. A
-// polygon that survives is checked against every plane of Q: its vertex mean lies in the ball,
-// so if it satisfies them the other body meets the ball and the polygon is exact; if not, the
-// body misses the ball, the face has no part inside it and is dropped.
+// Clip one face by the other body's listed faces Q and integrate it. The face lies in
+// X = ball (c, r) ∩ box (c, e), convex. By the locality argument, when the other body meets X
+// only the planes of Q's faces that meet X matter, and a face of Q can meet X only if its own
+// ball and box meet X's (the boxes matter for long thin faces, whose balls are large): of
+// those, one with X wholly inside leaves the face alone, one with X wholly outside removes the
+// face, the others clip it. Over X a plane (n, d) ranges within n·c - d ± min(r, |n|·e). A
+// polygon that survives is checked against every plane of Q: its vertex mean lies in X, so if
+// it satisfies them the other body meets X and the polygon is exact; if not, the body misses
+// X, the face has no part inside it and is dropped.
 template <class Vertex, class Inside, class Packed>
-void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, const Vec3& normal,
-              const Packed& Q, Inside inside, LargeScratch& s, Integrator& integ, SideSums& side,
-              bool volume) {
-  // The faces of Q whose balls meet this one (written branch-free: the test is unpredictable).
+void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, const Vec3& e,
+              const Vec3& normal, const Packed& Q, Inside inside, LargeScratch& s, Integrator& integ,
+              SideSums& side, bool volume) {
+  // The faces of Q whose balls and boxes meet this one's (branch-free: the test is unpredictable).
   int nNear = 0;
   for (int k = 0; k < Q.count; ++k) {
     const double dx = Q.cx[k] - c.x(), dy = Q.cy[k] - c.y(), dz = Q.cz[k] - c.z();
     const double rr = r + Q.r[k];
+    const bool ball = dx * dx + dy * dy + dz * dz <= rr * rr;
+    const bool box = std::abs(dx) <= e.x() + Q.ex[k] && std::abs(dy) <= e.y() + Q.ey[k] &&
+                     std::abs(dz) <= e.z() + Q.ez[k];
     s.cut[nNear] = k;
-    nNear += dx * dx + dy * dy + dz * dz <= rr * rr ? 1 : 0;
+    nNear += ball && box ? 1 : 0;
   }
   int nc = 0;
   for (int i = 0; i < nNear; ++i) {
     const int k = s.cut[i];
     const double d = Q.distance(k, c);
-    if (inside(d + r)) continue;
-    if (!inside(d - r)) return;
+    const double reach = std::min(r, std::abs(Q.nx[k]) * e.x() + std::abs(Q.ny[k]) * e.y() + std::abs(Q.nz[k]) * e.z());
+    if (inside(d + reach)) continue;
+    if (!inside(d - reach)) return;
     s.cut[nc++] = k;
   }
   Vec3* cur = s.bufA;
@@ -305,18 +324,33 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
   // When B meets X_A, a point of X_A lies in B iff it satisfies the planes of B's faces that
   // meet X_A (from a point z of B ∩ X_A, the segment to a point y of X_A outside B stays in X_A
   // and leaves B through such a face, whose plane y is outside of). So A's faces need clipping
-  // only by the planes of B's faces whose balls meet X_A, and only B's faces whose balls meet
-  // X_A can be part of ∂O; the same with A and B swapped.
+  // only by the planes of B's faces that meet X_A, and only those can be part of ∂O; the same
+  // with A and B swapped. A face meets X_A only if its ball and its box both do; a face's box
+  // moved into the other frame is held by the box of half extents |R| e, and a face that
+  // passes that test is tested as the oriented box it is (the separating axes).
+  const Mat3 absR = R.cwiseAbs(), absRt = absR.transpose();
+  const Mat3 absRp = paddedAbs(R), absRtp = absRp.transpose();
+  const Vec3 pads = Vec3::Constant(pad);
   int nB = 0;
   for (int g = 0; g < B.numFaces(); ++g) {
     const Vec3 c = X_AB * B.faceCenter[g];
-    if (cull && !ballMeetsBounds(c, B.faceRadius[g] + pad, A)) continue;
+    const Vec3 e = absR * B.faceHalfExtents[g] + pads;
+    if (cull && !(ballMeetsBounds(c, B.faceRadius[g] + pad, A) && boxMeetsBounds(c, e, A) &&
+                  !boxesApart(A.boxHalfExtents, B.faceHalfExtents[g] + pads, R, absRp, c - A.boundingCenter))) {
+      continue;
+    }
     s.cB[g] = c;
+    s.eB[g] = e;
     s.listB[nB++] = g;
   }
   int nA = 0;
   for (int f = 0; f < A.numFaces(); ++f) {
-    if (cull && !ballMeetsBounds(Rt * A.faceCenter[f] + p_BAo, A.faceRadius[f] + pad, B)) continue;
+    const Vec3 c = Rt * A.faceCenter[f] + p_BAo;
+    if (cull && !(ballMeetsBounds(c, A.faceRadius[f] + pad, B) &&
+                  boxMeetsBounds(c, absRt * A.faceHalfExtents[f] + pads, B) &&
+                  !boxesApart(B.boxHalfExtents, A.faceHalfExtents[f] + pads, Rt, absRtp, c - B.boundingCenter))) {
+      continue;
+    }
     s.listA[nA++] = f;
   }
   // Both lists packed.
@@ -325,11 +359,11 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     const int g = s.listB[i];
     const Vec3 n = R * B.planes[g].n;
     s.nB[g] = n;
-    s.qB.push(s.cB[g], B.faceRadius[g], n, B.planes[g].d + n.dot(X_AB.p));
+    s.qB.push(s.cB[g], B.faceRadius[g], s.eB[g] - pads, n, B.planes[g].d + n.dot(X_AB.p));
   }
   for (int i = 0; i < nA; ++i) {
     const int f = s.listA[i];
-    s.qA.push(A.faceCenter[f], A.faceRadius[f], A.planes[f].n, A.planes[f].d);
+    s.qA.push(A.faceCenter[f], A.faceRadius[f], A.faceHalfExtents[f], A.planes[f].n, A.planes[f].d);
   }
   // Edge case 3b: no face of B near A means A lies inside B or apart from it, and one vertex
   // tells which; the same for B. Either way the listed faces are then exact.
@@ -349,12 +383,12 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     for (int i = 0; i < nA; ++i) {
       const int f = s.listA[i];
       clipFace(vertexA, A.face(f), A.faceSize(f), A.faceCenter[f], A.faceRadius[f] + pad,
-               A.planes[f].n, s.qB, InsideA{tol}, s, integ, sideA, true);
+               A.faceHalfExtents[f] + pads, A.planes[f].n, s.qB, InsideA{tol}, s, integ, sideA, true);
     }
   }
   for (int i = 0; i < nB; ++i) {
     const int g = s.listB[i];
-    clipFace(vertexB, B.face(g), B.faceSize(g), s.cB[g], B.faceRadius[g] + pad, s.nB[g], s.qA,
+    clipFace(vertexB, B.face(g), B.faceSize(g), s.cB[g], B.faceRadius[g] + pad, s.eB[g], s.nB[g], s.qA,
              InsideB{tol}, s, integ, sideB, query.volume);
   }
 

@@ -156,6 +156,7 @@ void computeDerivedData(ConvexPolyhedron& P) {
   }
   P.faceCenter.assign(P.planes.size(), Vec3::Zero());
   P.faceRadius.assign(P.planes.size(), 0.0);
+  P.faceHalfExtents.assign(P.planes.size(), Vec3::Zero());
   P.maxFaceSize = 0;
   for (int f = 0; f < P.numFaces(); ++f) {
     const int* idx = P.face(f);
@@ -169,6 +170,7 @@ void computeDerivedData(ConvexPolyhedron& P) {
     for (int i = 0; i < P.faceSize(f); ++i) r = std::max(r, (P.vertices[idx[i]] - fc).norm());
     P.faceCenter[f] = fc;
     P.faceRadius[f] = r;
+    P.faceHalfExtents[f] = 0.5 * (fhi - flo);
     P.maxFaceSize = std::max(P.maxFaceSize, P.faceSize(f));
   }
 }

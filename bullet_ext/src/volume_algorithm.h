@@ -3,7 +3,10 @@
 // processCollision adds no manifold points (the impulse solver would treat them as rigid
 // contacts). It resolves both shapes, runs the cheapest test that can prove the pair apart
 // (bounding spheres, or a sphere against a plane), and otherwise records the pair for this
-// step's force stage. The per-pair state lives in a slot owned by the installed world, so
+// step's force stage. Under the penetration method with Bullet's detector (PairKind::Manifold)
+// it runs Bullet's own algorithm into the slot's private manifold instead of the early-out;
+// with the MPR detector (PairKind::Mpr) it records the pair as above and the force stage
+// finds the point. The per-pair state lives in a slot owned by the installed world, so
 // the algorithm object stays small enough for the default collision-algorithm pool.
 #pragma once
 

@@ -47,6 +47,11 @@ constexpr int kPlanarTypes[] = {CONVEX_2D_SHAPE_PROXYTYPE, BOX_2D_SHAPE_PROXYTYP
 // Static meshes and height fields, the solids they bound (mesh_solid.h), against every
 // solid type.
 constexpr int kMeshTypes[] = {TRIANGLE_MESH_SHAPE_PROXYTYPE, TERRAIN_SHAPE_PROXYTYPE};
+// The solid types whose entry is a polyhedron (every solid type but the sphere).
+bool polyhedral(int type) {
+  return type != SPHERE_SHAPE_PROXYTYPE &&
+         std::find(std::begin(kSolidTypes), std::end(kSolidTypes), type) != std::end(kSolidTypes);
+}
 
 std::string num(double x) { return numberText(x, 17); }
 
@@ -475,12 +480,20 @@ PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA, const
   // The penetration baseline runs Bullet's convex algorithms: meshes keep the volume model.
   const bool mesh = typeA == TRIANGLE_MESH_SHAPE_PROXYTYPE || typeA == TERRAIN_SHAPE_PROXYTYPE ||
                     typeB == TRIANGLE_MESH_SHAPE_PROXYTYPE || typeB == TERRAIN_SHAPE_PROXYTYPE;
-  return m == BodyModel::Penetration && !mesh ? PairKind::Manifold : PairKind::Volume;
+  if (m != BodyModel::Penetration || mesh) return PairKind::Volume;
+  // The MPR detector takes the pairs of two polyhedra, or a polyhedron and a plane (always B);
+  // pairs with a sphere and planar pairs keep Bullet's detector.
+  const bool polyA = polyhedral(typeA), polyB = polyhedral(typeB) || typeB == STATIC_PLANE_PROXYTYPE;
+  const bool mpr = m_def.penetrationDetector == PenetrationDetector::Mpr && polyA && polyB;
+  return mpr ? PairKind::Mpr : PairKind::Manifold;
 }
 
 size_t ContactWorldImpl::pairStateBytes() const {
   size_t bytes = sizeof(VolumeContactAlgorithm) + sizeof(PairSlot);
-  if (m_def.method == ContactMethod::Penetration) bytes += sizeof(btPersistentManifold);  // non-sphere pairs
+  // Bullet's detector keeps a manifold for every non-sphere pair; MPR keeps none for pairs of
+  // polyhedra and planes (pairs with a sphere, and planar pairs, still have one).
+  if (m_def.method == ContactMethod::Penetration && m_def.penetrationDetector == PenetrationDetector::Bullet)
+    bytes += sizeof(btPersistentManifold);
   return bytes;
 }
 
@@ -592,6 +605,11 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
     p.d = B.plane.d + (X_WB.R * B.plane.n).dot(X_WB.p - X_WF.p);
     return p;
   };
+  if (r.kind == PairKind::Mpr) {
+    mprContact(r, c);
+    minVolume = A.polyhedron.volume;
+    return;
+  }
   if (r.kind == PairKind::SphereDepth) {
     // Paper §3: the penetration depth along the centres (sphere-sphere or sphere-plane).
     const PenetrationLaw law{m_def.penetrationKn, m_def.penetrationExponent};
@@ -711,7 +729,6 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
   const bool aIsBody0 = m.getBody0() == r.bodyA;
   const double invMassSum = mA.invMass + mB.invMass;
-  const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
   // The points share the pair's mass: each dashpot is sized for m_eff / N, so that N of them
   // in parallel damp the pair as one contact of N times the stiffness would.
   const double skin = r.shapeA->skin + r.shapeB->skin;
@@ -729,37 +746,113 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
     Vec3 n = toEigen(pt.m_normalWorldOnB);
     if (!aIsBody0) n = -n;
     const Vec3 x = 0.5 * (toEigen(pt.getPositionWorldOnA()) + toEigen(pt.getPositionWorldOnB()));
-    const double Fn0 = kn * std::pow(d, beta);
-    const double k = kn * beta * std::pow(d, beta - 1.0);
-    const Vec3 vRel = (mA.v + mA.w.cross(x - mA.origin)) - (mB.v + mB.w.cross(x - mB.origin));
-    const double vn = n.dot(vRel);
-    const double cn = 2.0 * slot.zeta * std::sqrt(k * mEff);
-    const double Fd = std::max(-cn * vn, -Fn0);
-    const double FN = Fn0 + Fd;
-    Vec3 F = FN * n;
-    const Vec3 vt = vRel - vn * n;
-    Taken taken{r.bodyA, r.bodyB, x, {}, {}, 0.0, 0.0};
-    taken.damping.force = Fd * n;
-    taken.powerDamping = Fd * vn;
-    if (slot.friction > 0) {
-      const double ct = 2.0 * std::sqrt(k * mEff);  // critically damped sliding regularisation
-      Vec3 Ft = -ct * vt;
-      if (Ft.norm() > slot.friction * FN) Ft *= slot.friction * FN / Ft.norm();
-      F += Ft;
-      taken.friction.force = Ft;
-      taken.powerFriction = Ft.dot(vt);
-    }
-    m_taken.push_back(taken);
-    addWrench(r.bodyA, F, (x - mA.origin).cross(F));
-    addWrench(r.bodyB, -F, -(x - mB.origin).cross(F));
-    slot.energy += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
-    m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
-    m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
+    penetrationPoint(r, mA, mB, mEff, x, n, d);
   }
   if (any) {
     m_ledger.contacts += 1;
     wakeByKinematic(r.bodyA, r.bodyB);
   }
+}
+
+// One point of the penetration baseline: depth d > 0, normal n (world, pushes A out of B) at
+// x, its dashpot sized for the mass mEff. Adds the wrenches, the work taken, the spring's
+// energy kn d^(β+1)/(β+1) to the slot, the stiffness to the ledger and the report.
+void ContactWorldImpl::penetrationPoint(const PairRecord& r, const BodyMotion& mA, const BodyMotion& mB,
+                                        double mEff, const Vec3& x, const Vec3& n, double d) {
+  PairSlot& slot = *r.slot;
+  const double invMassSum = mA.invMass + mB.invMass;
+  const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
+  const double Fn0 = kn * std::pow(d, beta);
+  const double k = kn * beta * std::pow(d, beta - 1.0);
+  const Vec3 vRel = (mA.v + mA.w.cross(x - mA.origin)) - (mB.v + mB.w.cross(x - mB.origin));
+  const double vn = n.dot(vRel);
+  const double cn = 2.0 * slot.zeta * std::sqrt(k * mEff);
+  const double Fd = std::max(-cn * vn, -Fn0);
+  const double FN = Fn0 + Fd;
+  Vec3 F = FN * n;
+  const Vec3 vt = vRel - vn * n;
+  Taken taken{r.bodyA, r.bodyB, x, {}, {}, 0.0, 0.0};
+  taken.damping.force = Fd * n;
+  taken.powerDamping = Fd * vn;
+  if (slot.friction > 0) {
+    const double ct = 2.0 * std::sqrt(k * mEff);  // critically damped sliding regularisation
+    Vec3 Ft = -ct * vt;
+    if (Ft.norm() > slot.friction * FN) Ft *= slot.friction * FN / Ft.norm();
+    F += Ft;
+    taken.friction.force = Ft;
+    taken.powerFriction = Ft.dot(vt);
+  }
+  m_taken.push_back(taken);
+  addWrench(r.bodyA, F, (x - mA.origin).cross(F));
+  addWrench(r.bodyB, -F, -(x - mB.origin).cross(F));
+  slot.energy += kn * std::pow(d, beta + 1.0) / (beta + 1.0);
+  // N points in parallel on the pair's mass: each point's share of the mass is mEff, so the
+  // pair's frequency is that of k on mEff (not on the whole mass, which would hide a factor
+  // sqrt(N) in the critical step).
+  m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, mEff > 0 ? k / mEff : k * invMassSum);
+  m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
+}
+
+// The MPR detector's one point per pair (world frame, in c: active, volume = depth, normal,
+// point; no force yet). Two polyhedra: computePenetration3 in A's frame. A polyhedron against
+// a plane: its deepest vertex, at depth its distance below the plane, along the plane's
+// normal (exact for the plane; a face resting flat reports one of its vertices, and the
+// pair's stiffness is that of one point). Pure, like conservativeContact.
+void ContactWorldImpl::mprContact(const PairRecord& r, Contact3& c) const {
+  const ShapeEntry& A = *r.shapeA;
+  const ShapeEntry& B = *r.shapeB;
+  const Pose3 X_WA = toPose(r.X_WA);
+  const Pose3 X_WB = toPose(r.X_WB);
+  c = Contact3();
+  if (B.kind == ShapeEntry::Kind::Plane) {
+    // The plane in A's frame; the vertex farthest below it.
+    const Vec3 n_W = X_WB.R * B.plane.n;
+    Plane3 plane_A;
+    plane_A.n = X_WA.R.transpose() * n_W;
+    plane_A.d = B.plane.d + n_W.dot(X_WB.p - X_WA.p);
+    int deepest = -1;
+    double lowest = 0.0;
+    for (int i = 0; i < A.polyhedron.numVertices(); ++i) {
+      const double s = plane_A.signedDistance(A.polyhedron.vertices[i]);
+      if (s < lowest) {
+        lowest = s;
+        deepest = i;
+      }
+    }
+    if (deepest < 0) return;
+    c.active = true;
+    c.hasPoint = true;
+    c.volume = -lowest;
+    c.normal = n_W;
+    c.point = X_WA * A.polyhedron.vertices[deepest];
+    return;
+  }
+  const Penetration3 p =
+      computePenetration3(A.polyhedron, B.polyhedron, relativePose(X_WA, X_WB), m_penetrationDef);
+  if (!p.intersecting) return;
+  c.active = true;
+  c.hasPoint = true;
+  c.volume = p.depth;
+  c.normal = X_WA.R * p.normal_A;
+  c.point = X_WA * p.p_AC_A;
+}
+
+// The penetration baseline with the MPR detector: the law of pairPenetration at one point,
+// its dashpot sized for the pair's whole effective mass.
+void ContactWorldImpl::pairPenetrationMpr(const PairRecord& r, const Contact3& c) {
+  PairSlot& slot = *r.slot;
+  if (!c.active) {
+    release(&slot);
+    return;
+  }
+  resolveMaterial(r);
+  const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
+  const double invMassSum = mA.invMass + mB.invMass;
+  const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
+  slot.energy = 0.0;
+  penetrationPoint(r, mA, mB, mEff, c.point, c.normal, c.volume);
+  m_ledger.contacts += 1;
+  wakeByKinematic(r.bodyA, r.bodyB);
 }
 
 void ContactWorldImpl::accumulateLedger() {
@@ -807,7 +900,7 @@ void ContactWorldImpl::computeAndApply() {
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
     const Contact3& c = m_contacts[i];
-    if (!r.slot || r.kind == PairKind::Manifold || !c.active) continue;
+    if (!r.slot || r.kind == PairKind::Manifold || r.kind == PairKind::Mpr || !c.active) continue;
     const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
     const Vec3 oB = toEigen(r.bodyB->getWorldTransform().getOrigin());
     addWrench(r.bodyA, c.force_on_A, c.torque_on_A);
@@ -819,6 +912,8 @@ void ContactWorldImpl::computeAndApply() {
     if (!r.slot) continue;
     if (r.kind == PairKind::Manifold) {
       pairPenetration(r);
+    } else if (r.kind == PairKind::Mpr) {
+      pairPenetrationMpr(r, m_contacts[i]);
     } else {
       pairVolume(r, m_contacts[i], m_minVolumes[i]);
     }

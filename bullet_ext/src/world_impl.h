@@ -18,6 +18,7 @@
 
 #include <bullet_ext/bullet_shapes.h>
 #include <bullet_ext/mesh_solid.h>
+#include <bullet_ext/penetration.h>
 
 #include "contact_dynamics.h"
 
@@ -82,7 +83,7 @@ struct PairSlot {
   // is not dispatched, and keeps it, so the ledger still counts it.
   double energy = 0.0;
   bool live = false;
-  std::unique_ptr<btPersistentManifold> manifold;  // penetration method only
+  std::unique_ptr<btPersistentManifold> manifold;  // penetration method, Bullet's detector only
 };
 
 // How a pair's force is computed (chosen when its algorithm is made, contact-model.md §8).
@@ -90,6 +91,7 @@ enum class PairKind : unsigned char {
   Volume,       // the overlap kernels of the pair's shapes
   SphereDepth,  // sphere-sphere or sphere-plane, penetration depth (paper §3)
   Manifold,     // the penetration baseline on Bullet's contact points
+  Mpr,          // the penetration baseline, one point: libccd's MPR, or a plane's deepest vertex
 };
 
 // One pair, recorded by processCollision for the force stage of the same step.
@@ -101,7 +103,7 @@ struct PairRecord {
   btTransform X_WA;  // the shapes' world poses (compound children: the child's)
   btTransform X_WB;
   PairSlot* slot;
-  PairKind kind;  // Manifold: the slot's manifold holds Bullet's contact points
+  PairKind kind;  // Manifold: the slot's manifold holds Bullet's contact points; Mpr: none
 };
 
 class ContactWorldImpl;
@@ -170,6 +172,10 @@ class ContactWorldImpl : public ContactWorld {
   void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
   double pairStiffness(const PairRecord& r, const Contact3& c) const;
   void pairPenetration(const PairRecord& r);
+  void mprContact(const PairRecord& r, Contact3& c) const;
+  void pairPenetrationMpr(const PairRecord& r, const Contact3& c);
+  void penetrationPoint(const PairRecord& r, const BodyMotion& mA, const BodyMotion& mB, double mEff,
+                        const Vec3& x, const Vec3& n, double d);
   void addWrench(btCollisionObject* body, const Vec3& F, const Vec3& T_aboutOrigin);
   void accumulateLedger();
 
@@ -178,6 +184,7 @@ class ContactWorldImpl : public ContactWorld {
   double m_faceExponent = 1.0;
   std::map<std::pair<double, double>, double> m_zetaByLaw;  // (restitution, q) → ζ
   ContactDef m_contactDef;
+  PenetrationDef m_penetrationDef;  // the Mpr detector's
   btGjkEpaPenetrationDepthSolver m_epa;
 
   std::unordered_map<const btCollisionShape*, ShapeEntry> m_shapes;

@@ -1,2 +1,682 @@
-// Placeholder: replaced by the demo.
-int main() { return 1; }
+// demo_pile: a heap of random convex hulls slumping from a steep cone onto a floor,
+// settled with friction, for each contact method and time step: the angle of repose and the
+// heap height measured from the final body poses, the energy dissipated, the residual motion
+// and the cost per simulated second.
+#include <time.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "demo_scene.h"
+#include "gnuplot.h"
+
+namespace {
+
+using demos::json;
+using bullet_ext::ConvexPolyhedron;
+using bullet_ext::Mat3;
+using bullet_ext::Vec3;
+
+constexpr const char* kDemo = "demo_pile";
+constexpr double kPi = 3.14159265358979323846;
+
+constexpr const char* kFooter = R"(SCENE
+  N random convex hulls (--grains, default 1000; seeded by --seed): each the hull of 8 to 20
+  points spread over an ellipsoid of semi-axes s*(a, b, c), s uniform in [2, 3] cm, a, b, c
+  uniform in [0.7, 1] (so 3 to 6 cm across), every point a vertex of its hull; density
+  2500 kg/m^3 (about 50 g each). They start at rest, randomly turned, stacked into a cone
+  steeper than the heap can hold (--slope, default 50 deg): columns on a square grid of
+  6.2 cm (neighbouring columns never touch), each grain put on the column whose top plus
+  r tan(slope) is lowest, 2 mm above the grain below. Released at t = 0 (a hopper's charge
+  dumped in place), the cone slumps into a heap on the static floor (a plane, z = 0). The
+  grains fall only a few mm to a few cm: contacts start slow, which soft penalty contacts
+  at a millisecond step can resolve (a real pour from a height cannot be at this cost).
+  Gravity 9.81 m/s^2, every body kept awake. Contact for every method: friction 0.5,
+  restitution 0.3.
+    volume           power potential m = 2 with kn (--kn, default 8e9 N/m^5): a patch of
+                     area S is a spring kn S^2; patch damping and friction (defaults).
+    penetration      F = kn_p d at Bullet's points (GJK/EPA manifolds, up to 4 points a
+                     pair), kn_p = kn S_p^2 / 4 with S_p twice the grains' mean face area
+                     (--pen-kn overrides), so 4 points are as stiff as that volume patch.
+    penetration_mpr  the same law at libccd MPR's one point per pair, kn_p = kn S_p^2.
+    bullet           Bullet's impulses; each body's Bullet friction sqrt(0.5) and
+                     restitution sqrt(0.3) (Bullet multiplies the two bodies' values).
+  Default runs (cut to fit a few minutes: 1000 hulls cost 20-90 processor seconds per
+  simulated second per run): volume at 1e-3 s, penetration_mpr at 1e-3 s, bullet at 1/240 s,
+  each for --duration (default 1 s). --all: volume 1e-3 and 5e-4, penetration 1e-3,
+  penetration_mpr 1e-3, bullet 1/60, 1/240 and 1e-3 (about 5 times longer).
+  --quick: 100 grains, 0.5 s, one dt per method (all four methods).
+
+MEASURES (from the final body poses)
+  Heap centre: the mean horizontal position of the grains. Each grain's top is its highest
+  vertex; r is the horizontal distance of its centre from the heap centre. Profile: the
+  radius is cut into rings one mean grain diameter wide; a ring's surface height h(r) is the
+  highest top among the grains whose centres lie in it (rings with fewer than 3 grains are
+  dropped). Heap height H: the largest h. Angle of repose: a least-squares line
+  h = h0 - tan(theta) r fitted to the rings on the flank, those with 0.15 H < h < 0.85 H
+  (this leaves out the flat top and the toe, where the heap thins to single grains);
+  theta = atan of minus its slope, in degrees. The same fit in each of the four quadrants
+  about the centre gives the spread (min and max of the four). Runout: the radius within
+  which 95 % of the grains' centres lie.
+  Residual motion: the final kinetic energy, and creep, the grains' mean displacement over
+  the last fifth of the run (mm). Energy: E_mech = kinetic + gravity + contact potential;
+  its change from the start (J, what the heap lost), what the penalty ledger counts as
+  dissipated, and the ledger error max |E_mech + dissipated - E0| / |E0| (the runner's
+  max_rel_energy_error; for bullet, which reports no dissipation, it is Bullet's own loss).
+  Cost: wall seconds per simulated second (the machine may be shared) and this process's
+  processor seconds per simulated second. Warnings: the runner's (RunResult summary), e.g.
+  dt above 0.3 of the critical step, or a body wholly inside another; the volume runs are
+  chosen so that none fire.
+
+OUTPUT
+  DIR/demo_pile.csv          one row per run: the figures above.
+  DIR/demo_pile_series.csv   run,method,dt,time,kinetic,energy_change,dissipated,contacts.
+  DIR/demo_pile_profile.csv  run,method,dt,r,h,grains,fit_h (fit_h: the fitted line on the
+                             rings used by the fit, empty elsewhere).
+  DIR/demo_pile.png          kinetic energy (log scale) and active contacts against time, one
+                             line per run: a settled heap's kinetic energy falls by orders of
+                             magnitude; a still-moving one stays high.
+  DIR/demo_pile_profile.png  the heap's surface height against radius per run (points), the
+                             fitted flank (dashed) and its angle in the key.
+  stdout: a markdown table, then a JSON line with every run's figures.)";
+
+struct Case {
+  std::string method;
+  double dt = 0;
+};
+
+struct Grain {
+  std::vector<Vec3> vertices;  // about the hull's centroid
+  double mass = 0;
+  double radius = 0;  // largest vertex distance from the centroid
+};
+
+struct Sample {
+  double time = 0, kinetic = 0, energyChange = 0, dissipated = 0;
+  int contacts = 0;
+};
+
+struct Ring {
+  double r = 0, h = 0;
+  int grains = 0;
+  bool fitted = false;
+};
+
+struct Fit {
+  double angleDeg = NAN, h0 = NAN, slope = NAN;
+  int rings = 0;
+};
+
+struct Outcome {
+  Case c;
+  std::string label, status, error;
+  long long steps = 0, stepsRequested = 0;
+  double simTime = 0, wall = 0, cpu = 0, criticalDt = NAN, ledgerError = NAN;
+  double energyChange = NAN, dissipated = NAN, finalKinetic = NAN, creepMm = NAN;
+  double height = NAN, runout = NAN, maxOverlap = NAN;
+  Fit fit;
+  double quadrantMin = NAN, quadrantMax = NAN;
+  int maxContacts = 0;
+  std::vector<std::string> warnings;
+  std::vector<Sample> series;
+  std::vector<Ring> profile;
+};
+
+double processSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+std::string fmtNum(double x, int precision = 3) {
+  if (!std::isfinite(x)) return "n/a";
+  std::ostringstream s;
+  s.precision(precision);
+  s << x;
+  return s.str();
+}
+
+std::string dtLabel(double dt) {
+  if (std::abs(dt - 1.0 / 60) < 1e-12) return "1/60";
+  if (std::abs(dt - 1.0 / 240) < 1e-12) return "1/240";
+  return fmtNum(dt, 2);
+}
+
+json numberOrNull(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+double faceArea(const ConvexPolyhedron& P, int f) {
+  const int* idx = P.face(f);
+  Vec3 twice = Vec3::Zero();
+  for (int i = 0; i < P.faceSize(f); ++i) {
+    twice += P.vertices[static_cast<std::size_t>(idx[i])].cross(
+        P.vertices[static_cast<std::size_t>(idx[(i + 1) % P.faceSize(f)])]);
+  }
+  return 0.5 * twice.norm();
+}
+
+// One grain: points on an ellipsoid, at least 0.3 of the scale apart, whose hull keeps them all
+// (every point a vertex, so the scene parser has nothing to drop) and has 8 to 20 vertices.
+Grain makeGrain(std::mt19937& rng, double density, double& faceAreaSum, int& faceCount) {
+  std::uniform_real_distribution<double> scale(0.02, 0.03), axis(0.7, 1.0);
+  std::uniform_int_distribution<int> count(8, 20);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (;;) {
+    const double s = scale(rng);
+    const Vec3 semi(s * axis(rng), s * axis(rng), s * axis(rng));
+    const int n = count(rng);
+    std::vector<Vec3> pts;
+    for (int tries = 0; static_cast<int>(pts.size()) < n && tries < 2000; ++tries) {
+      const Vec3 u = Vec3(g(rng), g(rng), g(rng)).normalized();
+      const Vec3 p = semi.cwiseProduct(u);
+      bool apart = true;
+      for (const Vec3& q : pts) apart = apart && (p - q).norm() > 0.3 * s;
+      if (apart) pts.push_back(p);
+    }
+    if (static_cast<int>(pts.size()) < n) continue;
+    ConvexPolyhedron P;
+    try {
+      P = bullet_ext::makeConvexHull(pts);
+    } catch (const bullet_ext::InvalidInput&) {
+      continue;
+    }
+    if (P.numVertices() != n) continue;
+    Grain grain;
+    for (const Vec3& v : P.vertices) {
+      grain.vertices.push_back(v - P.centroid);
+      grain.radius = std::max(grain.radius, (v - P.centroid).norm());
+    }
+    grain.mass = density * P.volume;
+    for (int f = 0; f < P.numFaces(); ++f) {
+      faceAreaSum += faceArea(P, f);
+      ++faceCount;
+    }
+    return grain;
+  }
+}
+
+Mat3 randomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  q.normalize();
+  return q.toRotationMatrix();
+}
+
+struct Pile {
+  std::vector<Grain> grains;
+  std::vector<Vec3> position;
+  std::vector<Mat3> orientation;
+  double meanFaceArea = 0, meanDiameter = 0, totalMass = 0;
+};
+
+// A steep cone of stacked grains: square-grid sites (spacing 6.2 cm, more than twice the largest
+// grain radius, so that grains of neighbouring sites never touch), each grain going onto the
+// site whose top z plus r tan(slope) is lowest, which builds a cone of that slope; in a stack each
+// grain's lowest vertex sits 2 mm above the highest vertex of the one below.
+Pile makePile(int n, double slopeDeg, unsigned seed) {
+  std::mt19937 rng(seed);
+  Pile pile;
+  double faceSum = 0;
+  int faces = 0;
+  for (int i = 0; i < n; ++i) {
+    pile.grains.push_back(makeGrain(rng, 2500.0, faceSum, faces));
+    pile.meanDiameter += 2 * pile.grains.back().radius / n;
+    pile.totalMass += pile.grains.back().mass;
+  }
+  pile.meanFaceArea = faceSum / faces;
+  const double spacing = 0.062, gap = 0.002, tanSlope = std::tan(slopeDeg * kPi / 180);
+  std::uniform_real_distribution<double> jitter(-0.001, 0.001);
+  struct Site {
+    double x, y, r, top;
+  };
+  std::vector<Site> sites;
+  const int half = static_cast<int>(std::sqrt(static_cast<double>(n))) + 2;
+  for (int i = -half; i <= half; ++i)
+    for (int j = -half; j <= half; ++j)
+      sites.push_back({i * spacing, j * spacing, std::hypot(i * spacing, j * spacing), 0.0});
+  for (int k = 0; k < n; ++k) {
+    const Mat3 R = randomRotation(rng);
+    double lo = 1e300, hi = -1e300;
+    for (const Vec3& v : pile.grains[static_cast<std::size_t>(k)].vertices) {
+      lo = std::min(lo, (R * v).z());
+      hi = std::max(hi, (R * v).z());
+    }
+    Site* best = &sites.front();
+    for (Site& st : sites)
+      if (st.top + st.r * tanSlope < best->top + best->r * tanSlope) best = &st;
+    const double z = best->top + gap - lo;
+    pile.position.emplace_back(best->x + jitter(rng), best->y + jitter(rng), z);
+    pile.orientation.push_back(R);
+    best->top = z + hi;
+  }
+  return pile;
+}
+
+// The penalty per contact point: a patch of twice the mean face area, S_p = 2 S_f, as stiff as
+// the volume model's kn S_p², shared by Bullet's (up to) 4 points or carried by MPR's one.
+double penetrationKn(const Pile& pile, double kn, double given, const std::string& method) {
+  if (given > 0) return given;
+  const double patch = 2 * pile.meanFaceArea;
+  const double face = kn * patch * patch;
+  return method == "penetration_mpr" ? face : face / 4;
+}
+
+json pileScene(const Pile& pile, const Case& c, double kn, double penKn, long long steps, long long every) {
+  json doc = demos::sceneDoc(c.method, c.dt, steps, Vec3(0, 0, -9.81));
+  doc["output_every"] = every;
+  json& contact = doc["contact"];
+  contact["potential"] = json{{"model", "power"}, {"kn", kn}, {"m", 2.0}};
+  if (c.method == "bullet") {
+    contact["restitution"] = std::sqrt(0.3);
+    contact["friction"] = std::sqrt(0.5);
+  } else {
+    contact["restitution"] = 0.3;
+    contact["friction"] = 0.5;
+    contact["patch_damping"] = true;
+    contact["penetration"] = json{{"kn", penetrationKn(pile, kn, penKn, c.method)}, {"exponent", 1.0}};
+  }
+  doc["bodies"].push_back(demos::planeBody("floor", Vec3::UnitZ(), 0.0));
+  for (std::size_t i = 0; i < pile.grains.size(); ++i) {
+    const Eigen::Quaterniond q(pile.orientation[i]);
+    doc["bodies"].push_back(demos::hullBody("g" + std::to_string(i), pile.grains[i].vertices, pile.grains[i].mass,
+                                            pile.position[i], json::array({q.x(), q.y(), q.z(), q.w()})));
+  }
+  return doc;
+}
+
+Fit fitFlank(std::vector<Ring>& rings, double H) {
+  double n = 0, sr = 0, sh = 0, srr = 0, srh = 0;
+  for (Ring& g : rings) {
+    g.fitted = g.h > 0.15 * H && g.h < 0.85 * H;
+    if (!g.fitted) continue;
+    n += 1;
+    sr += g.r;
+    sh += g.h;
+    srr += g.r * g.r;
+    srh += g.r * g.h;
+  }
+  Fit f;
+  f.rings = static_cast<int>(n);
+  const double den = n * srr - sr * sr;
+  if (n < 3 || den <= 0) return f;
+  f.slope = (n * srh - sr * sh) / den;
+  f.h0 = (sh - f.slope * sr) / n;
+  f.angleDeg = std::atan(-f.slope) * 180 / kPi;
+  return f;
+}
+
+// Rings of width w about the centre from the grains whose centres pass `keep`.
+std::vector<Ring> profileOf(const std::vector<double>& r, const std::vector<double>& top, double w,
+                            const std::vector<bool>& keep) {
+  std::map<int, Ring> rings;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (!keep[i]) continue;
+    const int k = static_cast<int>(r[i] / w);
+    Ring& g = rings[k];
+    g.r = (k + 0.5) * w;
+    g.h = g.grains == 0 ? top[i] : std::max(g.h, top[i]);
+    ++g.grains;
+  }
+  std::vector<Ring> out;
+  for (auto& [k, g] : rings)
+    if (g.grains >= 3) out.push_back(g);
+  return out;
+}
+
+void measureHeap(const Pile& pile, const std::vector<run_scene::BodyState>& bodies, Outcome& o) {
+  const std::size_t n = pile.grains.size();
+  Vec3 centre = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) centre += bodies[i + 1].X_WU.p / static_cast<double>(n);
+  std::vector<double> r(n), top(n), az(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bullet_ext::Pose3& X = bodies[i + 1].X_WU;
+    const Vec3 d = X.p - centre;
+    r[i] = d.head<2>().norm();
+    az[i] = std::atan2(d.y(), d.x());
+    top[i] = -1e300;
+    for (const Vec3& v : pile.grains[i].vertices) top[i] = std::max(top[i], (X * v).z());
+  }
+  const double w = pile.meanDiameter;
+  o.profile = profileOf(r, top, w, std::vector<bool>(n, true));
+  o.height = 0;
+  for (const Ring& g : o.profile) o.height = std::max(o.height, g.h);
+  o.fit = fitFlank(o.profile, o.height);
+  std::vector<double> rs = r;
+  std::sort(rs.begin(), rs.end());
+  o.runout = rs[static_cast<std::size_t>(0.95 * static_cast<double>(n - 1))];
+  // Quadrants about the centre.
+  o.quadrantMin = 1e300;
+  o.quadrantMax = -1e300;
+  for (int q = 0; q < 4; ++q) {
+    std::vector<bool> keep(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double a = az[i] + kPi;  // [0, 2π]
+      keep[i] = std::min(3, static_cast<int>(a / (0.5 * kPi))) == q;
+    }
+    std::vector<Ring> rings = profileOf(r, top, w, keep);
+    double Hq = 0;
+    for (const Ring& g : rings) Hq = std::max(Hq, g.h);
+    const Fit f = fitFlank(rings, Hq);
+    if (!std::isfinite(f.angleDeg)) {
+      o.quadrantMin = o.quadrantMax = NAN;
+      break;
+    }
+    o.quadrantMin = std::min(o.quadrantMin, f.angleDeg);
+    o.quadrantMax = std::max(o.quadrantMax, f.angleDeg);
+  }
+}
+
+Outcome runCase(const Pile& pile, const Case& c, double kn, double penKn, double duration) {
+  Outcome o;
+  o.c = c;
+  o.label = c.method + " dt " + dtLabel(c.dt);
+  // About 300 series rows; body states at each tenth of the run.
+  long long steps = std::max(10LL, std::llround(duration / c.dt));
+  const long long every = std::max(1LL, steps / 300);
+  const long long tenth = (steps / 10 + every - 1) / every * every;
+  steps = 10 * tenth;
+  o.stepsRequested = steps;
+  const json doc = pileScene(pile, c, kn, penKn, steps, every);
+
+  std::vector<Sample> series;
+  bool haveE0 = false;
+  double E0 = 0;
+  std::vector<run_scene::BodyState> atFourFifths, last;
+  run_scene::RunOptions opt;
+  opt.hooks.onRow = [&](const run_scene::SeriesRow& r) {
+    const double mech = r.kinetic + r.gravity + r.contact;
+    if (!haveE0) {
+      haveE0 = true;
+      E0 = mech;
+    }
+    series.push_back(Sample{r.time, r.kinetic, mech - E0, r.dissipated, r.contacts});
+  };
+  opt.hooks.bodiesEvery = tenth;
+  opt.hooks.onBodies = [&](long long step, const std::vector<run_scene::BodyState>& bodies) {
+    if (step == 8 * tenth) atFourFifths = bodies;
+    last = bodies;
+  };
+
+  const double cpu0 = processSeconds();
+  const run_scene::RunResult r = demos::runDoc(doc, opt);
+  o.cpu = processSeconds() - cpu0;
+  const json& s = r.summary;
+  o.status = s.value("status", std::string("?"));
+  if (s.contains("error")) o.error = s["error"].get<std::string>();
+  o.steps = s.value("steps", 0LL);
+  o.simTime = demos::summaryNumber(s, "sim_time");
+  o.wall = demos::summaryNumber(s, "wall_seconds");
+  o.criticalDt = demos::summaryNumber(s, "critical_dt");
+  o.ledgerError = demos::summaryNumber(s, "max_rel_energy_error");
+  o.maxOverlap = demos::summaryNumber(s, "max_overlap_ratio");
+  o.maxContacts = s.value("max_contacts", 0);
+  if (s.contains("warnings"))
+    for (const auto& w : s["warnings"]) o.warnings.push_back(w.get<std::string>());
+  o.series = std::move(series);
+  if (!o.series.empty()) {
+    o.energyChange = o.series.back().energyChange;
+    o.dissipated = c.method == "bullet" ? NAN : o.series.back().dissipated;
+    o.finalKinetic = o.series.back().kinetic;
+  }
+  if (o.status == "ok" && o.steps == steps && !last.empty()) {
+    measureHeap(pile, last, o);
+    if (!atFourFifths.empty()) {
+      double sum = 0;
+      for (std::size_t i = 1; i < last.size(); ++i) sum += (last[i].X_WU.p - atFourFifths[i].X_WU.p).norm();
+      o.creepMm = 1e3 * sum / static_cast<double>(last.size() - 1);
+    }
+  }
+  return o;
+}
+
+// Colour by method (volume blue, penetration red, penetration_mpr orange, bullet green), lighter
+// for each further dt of the same method.
+std::string colourOf(const std::vector<Outcome>& runs, std::size_t i) {
+  static const std::map<std::string, std::vector<const char*>> palette = {
+      {"volume", {"#1f4e9c", "#4f8fd6", "#9cc3ee"}},
+      {"penetration", {"#b2182b", "#e06060", "#f4a6a6"}},
+      {"penetration_mpr", {"#d95f02", "#f39a4a", "#fbc99a"}},
+      {"bullet", {"#1b7837", "#5aae61", "#a6dba0"}}};
+  std::size_t rank = 0;
+  for (std::size_t k = 0; k < i; ++k) rank += runs[k].c.method == runs[i].c.method ? 1 : 0;
+  const auto& p = palette.at(runs[i].c.method);
+  return p[std::min(rank, p.size() - 1)];
+}
+
+std::string seriesChart(const std::string& csv, const std::string& png, const std::vector<Outcome>& runs,
+                        int grains) {
+  auto curves = [&](int column) {
+    std::ostringstream p;
+    p << "plot ";
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      p << (i ? ", \\\n     " : "") << "'" << csv << "' using 4:(strcol(1) eq '" << runs[i].label << "' ? $"
+        << column << " : NaN) with lines lw 1.6 lc rgb '" << colourOf(runs, i) << "' title '" << runs[i].label << "'";
+    }
+    return p.str();
+  };
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,700 noenhanced font ',11'\n"
+    << "set output '" << png << "'\n"
+    << "set datafile separator ','\n"
+    << "set multiplot layout 2,1 title 'Pile of " << grains
+    << " random convex hulls slumping from a 50 deg cone onto a floor (mu = 0.5, e = 0.3)'\n"
+    << "set grid\nset key at screen 0.99,0.9 right top\nset xlabel 'time (s)'\n"
+    << "set lmargin at screen 0.08\nset rmargin at screen 0.72\n"
+    << "set title 'kinetic energy'\nset ylabel 'J'\nset logscale y\n"
+    << curves(5) << "\n"
+    << "unset logscale y\nset key off\nset title 'active contacts'\nset ylabel 'pairs (bullet: manifolds)'\nset yrange [0:*]\n"
+    << curves(8) << "\n"
+    << "unset multiplot\n";
+  return s.str();
+}
+
+std::string profileChart(const std::string& csv, const std::string& png, const std::vector<Outcome>& runs) {
+  std::ostringstream p;
+  p << "plot ";
+  bool first = true;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].profile.empty()) continue;
+    const std::string sel = "strcol(1) eq '" + runs[i].label + "'";
+    p << (first ? "" : ", \\\n     ") << "'" << csv << "' using 4:(" << sel
+      << " ? $5 : NaN) with linespoints pt 7 ps 0.6 lw 1.2 lc rgb '" << colourOf(runs, i) << "' title '" << runs[i].label
+      << " (" << fmtNum(runs[i].fit.angleDeg) << " deg)', \\\n     '" << csv << "' using 4:(" << sel
+      << " ? $7 : NaN) with lines dt 2 lw 2 lc rgb '" << colourOf(runs, i) << "' notitle";
+    first = false;
+  }
+  if (first) p << "0 notitle";
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,700 noenhanced font ',11'\n"
+    << "set output '" << png << "'\n"
+    << "set datafile separator ','\n"
+    << "set datafile missing ''\n"
+    << "set title 'Heap profile: highest grain top per ring against radius; dashed: flank fit (angle in the key)'\n"
+    << "set grid\nset key outside right top\nset xlabel 'radius from the heap centre (m)'\n"
+    << "set ylabel 'surface height (m)'\nset yrange [0:*]\nset xrange [0:*]\n"
+    << p.str() << "\n";
+  return s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "demo_pile: a heap of random convex hulls (8 to 20 vertices, 3 to 6 cm) slumping from a "
+      "steep cone onto a floor, with friction, until it rests, for the overlap-volume "
+      "model, the penetration penalty (Bullet's points and libccd MPR's) and Bullet's own "
+      "contacts at one or two time steps each. It reports the angle of repose and the heap "
+      "height measured from the final poses, the energy lost, the residual motion and the "
+      "wall time per simulated second."};
+  std::string outDir = ".";
+  bool noPng = false, quick = false, all = false;
+  double duration = 1.0, kn = 8e9, slope = 50, penKn = 0;
+  int grains = 1000;
+  unsigned seed = 11;
+  std::vector<std::string> only;
+  app.add_option("--out-dir", outDir, "directory for demo_pile*.csv and demo_pile*.png")->capture_default_str();
+  app.add_flag("--no-png", noPng, "do not run gnuplot");
+  app.add_flag("--quick", quick, "100 grains, 0.5 s, one dt per method");
+  app.add_flag("--all", all, "the full set of methods and time steps (longer)");
+  app.add_option("--duration", duration, "simulated time per run (s)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 100.0));
+  app.add_option("--grains", grains, "number of hulls")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--slope", slope, "slope of the initial cone (degrees)")
+      ->capture_default_str()
+      ->check(CLI::Range(5.0, 80.0));
+  app.add_option("--kn", kn, "volume model stiffness (power m = 2, N/m^5)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--pen-kn", penKn, "penalty per contact point (N/m) for both penetration methods; 0: from kn")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "seed of the grains' shapes, poses and lattice jitter")->capture_default_str();
+  app.add_option("--methods", only, "only these methods")
+      ->check(CLI::IsMember({"volume", "penetration", "penetration_mpr", "bullet"}));
+  app.footer(kFooter);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;  // --help: 0; bad arguments: 2
+  }
+  if (quick) {
+    if (app.count("--grains") == 0) grains = 100;
+    duration = std::min(duration, 0.5);
+  }
+
+  std::vector<Case> cases;
+  auto want = [&](const std::string& m) {
+    return only.empty() || std::find(only.begin(), only.end(), m) != only.end();
+  };
+  std::map<std::string, std::vector<double>> dts;
+  if (quick) {
+    dts = {{"volume", {1e-3}}, {"penetration", {1e-3}}, {"penetration_mpr", {1e-3}}, {"bullet", {1.0 / 240}}};
+  } else if (all) {
+    dts = {{"volume", {1e-3, 5e-4}},
+           {"penetration", {1e-3}},
+           {"penetration_mpr", {1e-3}},
+           {"bullet", {1.0 / 60, 1.0 / 240, 1e-3}}};
+  } else {
+    dts = {{"volume", {1e-3}}, {"penetration_mpr", {1e-3}}, {"bullet", {1.0 / 240}}};
+  }
+  for (const std::string& m : demos::allMethods())
+    if (want(m))
+      for (double dt : dts[m]) cases.push_back({m, dt});
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const Pile pile = makePile(grains, slope, seed);
+  std::cerr << kDemo << ": " << grains << " grains, " << fmtNum(pile.totalMass) << " kg, mean diameter "
+            << fmtNum(pile.meanDiameter) << " m, mean face area " << fmtNum(pile.meanFaceArea) << " m^2\n";
+  std::vector<Outcome> runs;
+  bool failed = false;
+  for (const Case& c : cases) {
+    runs.push_back(runCase(pile, c, kn, penKn, duration));
+    const Outcome& o = runs.back();
+    std::cerr << kDemo << ": " << o.label << ": " << o.status << ", " << fmtNum(o.wall) << " s wall, "
+              << o.warnings.size() << " warning(s)\n";
+    if (!o.error.empty()) {
+      std::cerr << kDemo << ": " << o.label << ": " << o.error << "\n";
+      failed = true;
+    }
+  }
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const std::string base = std::string(kDemo);
+  const std::string summaryCsv = demos::outputPath(outDir, base + ".csv");
+  const std::string seriesCsv = demos::outputPath(outDir, base + "_series.csv");
+  const std::string profileCsv = demos::outputPath(outDir, base + "_profile.csv");
+  const std::string png = demos::outputPath(outDir, base + ".png");
+  const std::string profilePng = demos::outputPath(outDir, base + "_profile.png");
+  {
+    demos::CsvFile f(summaryCsv,
+                     "run,method,dt,grains,steps,sim_time,status,angle_deg,angle_quadrant_min,angle_quadrant_max,"
+                     "fit_rings,height_m,runout_m,final_kinetic_J,creep_mm,energy_change_J,dissipated_J,"
+                     "ledger_error,critical_dt,dt_over_critical,max_overlap_ratio,max_contacts,wall_s,"
+                     "wall_per_sim_s,cpu_per_sim_s,warnings");
+    for (const Outcome& o : runs) {
+      f.row(o.label, o.c.method, o.c.dt, grains, o.steps, o.simTime, o.status, o.fit.angleDeg, o.quadrantMin,
+            o.quadrantMax, o.fit.rings, o.height, o.runout, o.finalKinetic, o.creepMm, o.energyChange, o.dissipated,
+            o.ledgerError, o.criticalDt, o.c.dt / o.criticalDt, o.maxOverlap, o.maxContacts, o.wall,
+            o.wall / o.simTime, o.cpu / o.simTime, o.warnings.size());
+    }
+    demos::CsvFile g(seriesCsv, "run,method,dt,time,kinetic,energy_change,dissipated,contacts");
+    for (const Outcome& o : runs)
+      for (const Sample& s : o.series)
+        g.row(o.label, o.c.method, o.c.dt, s.time, s.kinetic, s.energyChange, s.dissipated, s.contacts);
+    demos::CsvFile p(profileCsv, "run,method,dt,r,h,grains,fit_h");
+    for (const Outcome& o : runs) {
+      for (const Ring& ring : o.profile) {
+        const std::string fitH = ring.fitted && std::isfinite(o.fit.h0) ? fmtNum(o.fit.h0 + o.fit.slope * ring.r, 10)
+                                                                        : std::string();
+        p.row(o.label, o.c.method, o.c.dt, ring.r, ring.h, ring.grains, fitH);
+      }
+    }
+  }
+  if (!noPng) {
+    if (!demos::runGnuplot(seriesChart(seriesCsv, png, runs, grains))) failed = true;
+    if (!demos::runGnuplot(profileChart(profileCsv, profilePng, runs))) failed = true;
+  }
+
+  std::cout << "# demo_pile: " << grains << " hulls (" << fmtNum(pile.totalMass) << " kg, mean diameter "
+            << fmtNum(100 * pile.meanDiameter) << " cm), " << fmtNum(duration) << " s per run, volume kn "
+            << fmtNum(kn) << "\n\n"
+            << "| run | angle of repose (deg) | quadrants (deg) | height (m) | runout (m) | final KE (J) | creep (mm) "
+               "| E - E0 (J) | dissipated (J) | ledger error | dt / critical | wall s / sim s | CPU s / sim s | "
+               "warnings |\n"
+            << "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+  for (const Outcome& o : runs) {
+    std::cout << "| " << o.label << (o.status == "ok" ? "" : " (" + o.status + ")") << " | "
+              << fmtNum(o.fit.angleDeg) << " | " << fmtNum(o.quadrantMin) << " - " << fmtNum(o.quadrantMax) << " | "
+              << fmtNum(o.height) << " | " << fmtNum(o.runout) << " | " << fmtNum(o.finalKinetic, 2) << " | "
+              << fmtNum(o.creepMm, 2) << " | " << fmtNum(o.energyChange) << " | " << fmtNum(o.dissipated) << " | "
+              << fmtNum(o.ledgerError, 2) << " | " << fmtNum(o.c.dt / o.criticalDt, 2) << " | "
+              << fmtNum(o.wall / o.simTime) << " | " << fmtNum(o.cpu / o.simTime) << " | " << o.warnings.size()
+              << " |\n";
+  }
+  std::cout << "\nWarnings:\n";
+  bool volumeWarned = false;
+  for (const Outcome& o : runs) {
+    for (const std::string& w : o.warnings) std::cout << "- " << o.label << ": " << w << "\n";
+    if (o.c.method == "volume" && !o.warnings.empty()) volumeWarned = true;
+  }
+  std::cout << "\nTotal wall time " << fmtNum(total) << " s. Files: " << summaryCsv << ", " << seriesCsv << ", "
+            << profileCsv << (noPng ? "" : ", " + png + ", " + profilePng) << "\n";
+
+  json j;
+  j["demo"] = kDemo;
+  j["grains"] = grains;
+  j["duration"] = duration;
+  j["kn"] = kn;
+  j["mass_kg"] = pile.totalMass;
+  j["volume_warnings"] = volumeWarned;
+  j["wall_seconds"] = total;
+  j["runs"] = json::array();
+  for (const Outcome& o : runs) {
+    j["runs"].push_back(json{{"method", o.c.method},
+                             {"dt", o.c.dt},
+                             {"status", o.status},
+                             {"angle_deg", numberOrNull(o.fit.angleDeg)},
+                             {"angle_quadrant_min", numberOrNull(o.quadrantMin)},
+                             {"angle_quadrant_max", numberOrNull(o.quadrantMax)},
+                             {"height_m", numberOrNull(o.height)},
+                             {"runout_m", numberOrNull(o.runout)},
+                             {"final_kinetic_J", numberOrNull(o.finalKinetic)},
+                             {"creep_mm", numberOrNull(o.creepMm)},
+                             {"energy_change_J", numberOrNull(o.energyChange)},
+                             {"dissipated_J", numberOrNull(o.dissipated)},
+                             {"ledger_error", numberOrNull(o.ledgerError)},
+                             {"critical_dt", numberOrNull(o.criticalDt)},
+                             {"wall_per_sim_s", numberOrNull(o.wall / o.simTime)},
+                             {"cpu_per_sim_s", numberOrNull(o.cpu / o.simTime)},
+                             {"warnings", o.warnings.size()}});
+  }
+  std::cout << j.dump() << "\n";
+  return failed ? 1 : 0;
+}

@@ -25,7 +25,7 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
    "contact": {"method": "volume", "potential": {"model": "power", "kn": 6e8, "m": 2},
                "restitution": 1.0, "friction": 0.0, "patch_damping": true,
                "tangential_stiffness_ratio": 0.2857, "safe_time_step_fraction": 0.3,
-               "penetration": {"kn": 1e7, "exponent": 1}},
+               "tessellation_tolerance": 0, "penetration": {"kn": 1e7, "exponent": 1}},
    "bodies": [BODY, ...]}
   Every field but "bodies" is optional; the defaults are those shown, except kn = 1e9,
   steps = 10000 and, in 2D, gravity [0, -9.81]. substeps > 1 steps Bullet with
@@ -39,6 +39,10 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
   kn V^m / m (power); V the overlap volume (3D) or area (2D).
   restitution in [0, 1] (a dashpot; 1 is elastic), friction >= 0 (Coulomb with a
   tangential spring of tangential_stiffness_ratio times the normal stiffness).
+  tessellation_tolerance in [0, 0.5): cylinders, capsules, cones and ellipsoids are
+  tessellated once for the volume model and penetration_mpr (spheres stay exact): the
+  largest distance between the surface and its polyhedron, relative to the shape's size;
+  0 chooses it from the expected overlap depth.
 
   3D BODY (fields as in contact_probe; vertices and children in the body frame):
     {"id": "a", "shape": "box", "half_extents": [hx, hy, hz], "mass": 1.0,
@@ -49,6 +53,15 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
     {"shape": "compound", "children": [{"shape": "box" | "hull", "half_extents" | "vertices",
                                         "position": ..., "orientation": ...}, ...], ...}
     {"shape": "plane", "normal": [nx, ny, nz], "constant": c}  the solid normal·x <= c
+    {"shape": "sphere", "radius": r, ...}
+    {"shape": "cylinder" | "capsule" | "cone", "radius": r, "half_height": h, ...}  axis z
+    {"shape": "ellipsoid", "radii": [a, b, c], ...}
+    {"shape": "mesh", "file": "terrain.obj"}   static: the solid a closed OBJ mesh bounds
+                                               (or the region below a height-field OBJ),
+                                               the file relative to the scene file
+    {"shape": "heightfield", "heights": [[z, ...], ...], "spacing": [dx, dy]}  static:
+                                               the region below the surface, rows along y,
+                                               the grid centred on the body origin
   2D BODY ("dimension": 2; the scene lies in the plane z = 0):
     {"shape": "polygon", "vertices": [[x, y], ...] (counter-clockwise, convex),
      "position": [x, y], "angle": rad, "linear_velocity": [vx, vy],
@@ -66,8 +79,8 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
   of mass along the principal axes; positions and linear velocities in and out are those
   of the body frame's origin (the frame the vertices are given in), angular velocities
   are in the world frame. "margin" is Bullet's collision margin (bullet and penetration
-  methods; the volume model ignores it): by default 1% of the piece's smallest bounding-box
-  extent, at most 0.04 m. Unknown keys are ignored with a warning.
+  methods; the volume model ignores it), 0 or more: by default 1% of the piece's smallest
+  bounding-box extent, at most 0.04 m. Unknown keys are ignored with a warning.
 
 OUTPUT
   --out FILE: the energy-ledger series as CSV, one row every output_every steps plus the
@@ -81,7 +94,7 @@ OUTPUT
   are computed here, potential_contact = dissipated = 0 (Bullet reports none: its losses
   show in total), contacts = manifolds with points.
   stdout: the last line is a JSON summary: {"method", "dimension", "steps", "dt",
-  "substeps", "sim_time", "wall_seconds", "steps_per_second", "energy_initial",
+  "substeps", "sim_time", "wall_seconds", "cpu_seconds", "steps_per_second", "energy_initial",
   "energy_final", "max_rel_energy_error" (max |total - initial| / |initial| over every
   step), "critical_dt" (the smallest seen; null without contact or for bullet),
   "max_overlap_ratio", "max_contacts", "status", "warnings": [...],

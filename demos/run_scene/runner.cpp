@@ -26,6 +26,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -69,7 +70,7 @@ double defaultMargin(const Vec3& lo, const Vec3& hi, int dimension) {
 }
 
 double pieceMargin(const Piece& p, int dimension) {
-  if (p.margin > 0) return p.margin;
+  if (p.margin >= 0) return p.margin;
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   switch (p.kind) {
     case Piece::Kind::Box:
@@ -234,6 +235,7 @@ class Runner {
   std::string m_blowUpWarning;
   bullet_ext::EnergyLedger m_lastLedger;
   Clock::time_point m_start, m_lastProgress;
+  std::clock_t m_cpuStart = 0;
   bool m_progressShown = false;
 };
 
@@ -411,6 +413,7 @@ void Runner::build() {
     def.penetrationKn = c.penetrationKn;
     def.penetrationExponent = c.penetrationExponent;
     def.safeTimeStepFraction = c.safeTimeStepFraction;
+    def.tessellationTolerance = c.tessellationTolerance;
     def.computeEnergy = true;
     try {
       m_contact = bullet_ext::install(m_world, def);
@@ -688,6 +691,7 @@ RunResult Runner::run() {
     m_csv << kCsvHeader << "\n";
   }
   m_start = m_lastProgress = Clock::now();
+  m_cpuStart = std::clock();
   const double dt = m_scene.dt;
   const long long N = m_scene.steps;
   if (!penalty()) {
@@ -727,6 +731,7 @@ RunResult Runner::run() {
   writeRow(last);
   m_csv.flush();
   const double wall = std::chrono::duration<double>(Clock::now() - m_start).count();
+  const double cpu = static_cast<double>(std::clock() - m_cpuStart) / CLOCKS_PER_SEC;
 
   std::vector<std::string> warnings = m_scene.warnings;
   if (m_contact) {
@@ -757,6 +762,7 @@ RunResult Runner::run() {
   s["substeps"] = m_scene.substeps;
   s["sim_time"] = static_cast<double>(m_done) * dt;
   s["wall_seconds"] = wall;
+  s["cpu_seconds"] = cpu;  // the process's processor time: on a shared machine, the cost
   s["steps_per_second"] = wall > 0 ? number(static_cast<double>(m_done) / wall) : ojson(nullptr);
   s["energy_initial"] = m_haveE0 ? number(m_E0) : ojson(nullptr);
   s["energy_final"] = number(m_lastE);

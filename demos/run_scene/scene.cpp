@@ -124,7 +124,7 @@ Eigen::Quaterniond quaternion(const json& j, const std::string& path) {
 double margin(const json& body, const std::string& path) {
   const json* m = findKey(body, "margin");
   if (m == nullptr) return -1.0;
-  return positive(*m, join(path, "margin"), " (metres)");
+  return nonNegative(*m, join(path, "margin"), "a number >= 0 (metres; 0: no margin)");
 }
 
 Piece boxPiece(const json& j, const std::string& path) {
@@ -492,6 +492,7 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   c.penetrationKn = d.penetrationKn;
   c.penetrationExponent = d.penetrationExponent;
   c.safeTimeStepFraction = d.safeTimeStepFraction;
+  c.tessellationTolerance = d.tessellationTolerance;
   if (cj == nullptr) return c;
   const std::string path = "contact";
   requireObject(*cj, path,
@@ -521,6 +522,12 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
            "expected a positive number in (0, 1], got " + show(*s));
     }
   }
+  if (const json* t = findKey(*cj, "tessellation_tolerance")) {
+    const std::string what = "a number in [0, 0.5) (relative to the shape's size; 0: automatic)";
+    c.tessellationTolerance = number(*t, "contact.tessellation_tolerance", what);
+    if (!(c.tessellationTolerance >= 0 && c.tessellationTolerance < 0.5))
+      fail("contact.tessellation_tolerance", "expected " + what + ", got " + show(*t));
+  }
   if (const json* pen = findKey(*cj, "penetration")) {
     const std::string pp = "contact.penetration";
     requireObject(*pen, pp, "an object {\"kn\", \"exponent\"}");
@@ -537,11 +544,11 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
     substeps = positiveInteger(*s, "contact.substeps", 1000000);
     substepsGiven = true;
   }
-  warnUnknownKeys(
-      *cj,
-      {"method", "potential", "restitution", "friction", "patch_damping",
-       "tangential_stiffness_ratio", "penetration", "substeps", "safe_time_step_fraction"},
-      path, "the contact", warnings);
+  warnUnknownKeys(*cj,
+                  {"method", "potential", "restitution", "friction", "patch_damping",
+                   "tangential_stiffness_ratio", "penetration", "substeps",
+                   "safe_time_step_fraction", "tessellation_tolerance"},
+                  path, "the contact", warnings);
   return c;
 }
 

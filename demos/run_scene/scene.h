@@ -76,6 +76,9 @@ struct ContactSpec {
   double penetrationKn = 1e7;
   double penetrationExponent = 1.0;
   double safeTimeStepFraction = 0.3;
+  // Smooth shapes' tessellation (WorldContactDef::tessellationTolerance): the largest
+  // surface-to-polyhedron distance relative to the shape's size, in [0, 0.5); 0: automatic.
+  double tessellationTolerance = 0.0;
 };
 
 struct Scene {

@@ -51,10 +51,12 @@ struct ConvexPolyhedron {
   double size = 0.0;                 // largest vertex distance from the centroid
 
   // Per-face bounds (body frame): every vertex of face f lies within faceRadius[f] of
-  // faceCenter[f], the centre of that face's vertex bounding box. The overlap kernel reads them
-  // for bodies of more than 64 faces; code that fills a ConvexPolyhedron itself must set them.
+  // faceCenter[f], the centre of that face's vertex bounding box, whose half extents are
+  // faceHalfExtents[f]. The overlap kernel reads them for bodies of more than 64 faces; code
+  // that fills a ConvexPolyhedron itself must set them (computeDerivedData).
   std::vector<Vec3> faceCenter;
   std::vector<double> faceRadius;
+  std::vector<Vec3> faceHalfExtents;
   int maxFaceSize = 0;  // most vertices on one face
   // Made by makeBox: centred on the body origin, axis-aligned, vertex i at (±h) by the bits of
   // i (x, y, z), faces -x, +x, -y, +y, -z, +z in that order.

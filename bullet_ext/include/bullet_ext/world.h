@@ -115,6 +115,13 @@ struct WorldContactDef {
   // Penetration method: F = penetrationKn d^penetrationExponent per contact point.
   double penetrationKn = 1e7;
   double penetrationExponent = 1.0;
+  // Bullet: Bullet's algorithm for the pair writes a private manifold (hulls lose their
+  // margin); each of its points carries kn d^β with a dashpot sized for m_eff / N.
+  // Mpr: one point per pair and no manifold. Two polyhedra (boxes, hulls, tessellated smooth
+  // shapes) take computePenetration3 (penetration.h, MPR) on the shapes' polyhedra; a
+  // polyhedron against a static plane takes its deepest vertex (depth: its distance below
+  // the plane, normal: the plane's, point: the vertex). The one point carries the pair, its
+  // dashpot sized for the whole m_eff. Pairs with a sphere, and planar pairs, keep Bullet's.
   PenetrationDetector penetrationDetector = PenetrationDetector::Bullet;
 
   // Energy ledger (kinetic, gravitational, contact, dissipated) each step.
