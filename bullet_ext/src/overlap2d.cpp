@@ -110,19 +110,21 @@ void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>
   }
 }
 
-template <int W>
+// B's vertices and normals in A, both polygons' edge lines, and the outside masks, for
+// polygons of at most N vertices.
+template <int W, int N>
 struct Frames {
-  Vec2 vB[kMaxPolygonVertices];
-  Vec2 nB[kMaxPolygonVertices];
-  Line lB[kMaxPolygonVertices];
-  Line lA[kMaxPolygonVertices];
-  EdgeMask<W> outA[kMaxPolygonVertices];
-  EdgeMask<W> outB[kMaxPolygonVertices];
+  Vec2 vB[N];
+  Vec2 nB[N];
+  Line lB[N];
+  Line lA[N];
+  EdgeMask<W> outA[N];
+  EdgeMask<W> outB[N];
 };
 
-template <int W>
+template <int W, int N>
 bool separatedOrFill(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB, double tol,
-                     Frames<W>& fr) {
+                     Frames<W, N>& fr) {
   const Vec2 c = X_AB * B.boundingCenter - A.boundingCenter;
   const double r = A.boundingRadius + B.boundingRadius;
   if (c.squaredNorm() >= r * r) return true;
@@ -165,12 +167,12 @@ bool oneWord(const ConvexPolygon& A, const ConvexPolygon& B) {
   return std::max(A.numVertices(), B.numVertices()) <= 64;
 }
 
-template <int W>
+template <int W, int N>
 Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
                   const OverlapQuery2& query) {
   Overlap2 out;
   const double tol = kPlaneTolerance * std::max(A.size, B.size);
-  Frames<W> fr;
+  Frames<W, N> fr;
   if (separatedOrFill(A, B, X_AB, tol, fr)) return out;
 
   Integrator integ;
@@ -217,17 +219,22 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
 bool provablySeparated2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB) {
   const double tol = kPlaneTolerance * std::max(A.size, B.size);
   if (oneWord(A, B)) {
-    Frames<1> fr;
+    Frames<1, 64> fr;
     return separatedOrFill(A, B, X_AB, tol, fr);
   }
-  Frames<(kMaxPolygonVertices + 63) / 64> fr;
+  Frames<(kMaxPolygonVertices + 63) / 64, kMaxPolygonVertices> fr;
   return separatedOrFill(A, B, X_AB, tol, fr);
 }
 
 Overlap2 computeOverlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X_AB,
                          const OverlapQuery2& query) {
+  // Scratch sized to the polygons: at most 8 vertices (boxes, most grains), 64 (one mask
+  // word), or the capacity limit.
   constexpr int kMaxWords = (kMaxPolygonVertices + 63) / 64;
-  return oneWord(A, B) ? overlap2<1>(A, B, X_AB, query) : overlap2<kMaxWords>(A, B, X_AB, query);
+  const int n = std::max(A.numVertices(), B.numVertices());
+  if (n <= 8) return overlap2<1, 8>(A, B, X_AB, query);
+  return n <= 64 ? overlap2<1, 64>(A, B, X_AB, query)
+                 : overlap2<kMaxWords, kMaxPolygonVertices>(A, B, X_AB, query);
 }
 
 }  // namespace bullet_ext

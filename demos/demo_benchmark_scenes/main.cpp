@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "demo_scene.h"
+#include "demo_text.h"
 #include "gnuplot.h"
 
 namespace {
@@ -214,21 +215,6 @@ struct RunOutcome {
   double cpu = 0;   // processor time from the built scene to the last row (the stepping)
 };
 
-// This process's processor time (s): the demo is single-threaded, and on a shared machine
-// it counts only the time this run was given.
-double cpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-std::string fmt(double x, int precision = 3) {
-  if (!std::isfinite(x)) return "n/a";
-  std::ostringstream s;
-  s << std::setprecision(precision) << x;
-  return s.str();
-}
-
 std::string csvText(const std::string& t) {
   std::string out = "\"";
   for (char c : t) out += c == '"' ? std::string("\"\"") : std::string(1, c);
@@ -259,7 +245,7 @@ RunOutcome runOne(const BenchScene& scene, const RunSpec& spec, double restituti
   double cpuStart = 0, cpuLast = 0;
   opt.hooks.onRow = [&out, &cpuLast](const run_scene::SeriesRow& r) {
     out.rows.push_back(r);
-    cpuLast = cpuSeconds();
+    cpuLast = demos::processSeconds();
   };
   // Bullet's benchmark solver settings (its contacts only; the volume model has no manifolds).
   // Bullet's benchmark settings: 5 solver iterations, friction-direction caching, and hulls
@@ -267,7 +253,7 @@ RunOutcome runOne(const BenchScene& scene, const RunSpec& spec, double restituti
   // Bullet's contacts only: the volume model adds no manifold points.
   opt.hooks.onBuilt = [bullet, &cpuStart](btDiscreteDynamicsWorld& world, bullet_ext::ContactWorld*,
                                           const std::vector<btRigidBody*>& bodies) {
-    cpuStart = cpuSeconds();
+    cpuStart = demos::processSeconds();
     if (!bullet) return;
     world.getSolverInfo().m_numIterations = 5;
     world.getSolverInfo().m_solverMode |= SOLVER_ENABLE_FRICTION_DIRECTION_CACHING;
@@ -424,10 +410,10 @@ READING THE FIGURES
       std::vector<RunOutcome> row;
       for (const RunSpec& spec : runsFor(s)) {
         std::cerr << kDemo << ": " << s.title << " (" << s.dynamicBodies << " bodies), "
-                  << spec.label << ", dt " << fmt(spec.dt, 4) << " s, " << spec.steps << " steps\n";
+                  << spec.label << ", dt " << demos::fmtNum(spec.dt, 4) << " s, " << spec.steps << " steps\n";
         row.push_back(runOne(s, spec, restitution, 200));
         const json& sum = row.back().summary;
-        std::cerr << kDemo << ":   " << fmt(row.back().wall, 3) << " s, status "
+        std::cerr << kDemo << ":   " << demos::fmtNum(row.back().wall, 3) << " s, status "
                   << sum.value("status", std::string("?")) << "\n";
       }
       results.push_back(std::move(row));
@@ -501,15 +487,15 @@ READING THE FIGURES
                   row.dissipated, row.total, row.contacts, row.maxOverlapRatio,
                   E0 - (row.kinetic + row.gravity + row.contact));
         const std::string head = "| " + scenes[i].title + " | " + r.spec.label + " | ";
-        cost << head << scenes[i].dynamicBodies << " | " << fmt(r.spec.dt, 3) << " | "
-             << static_cast<long long>(steps) << " | " << fmt(sim) << " | " << fmt(r.wall) << " | "
-             << fmt(r.cpu) << " | " << fmt(msStep) << " | " << fmt(cpuStep) << " | " << fmt(msSim)
-             << " | " << fmt(cpuSim) << " |\n";
-        physics << head << (volume ? fmt(kn) : "") << " | " << fmt(E0, 6) << " | " << fmt(Eend, 6)
-                << " | " << fmt(Eend - E0, 3) << " | " << fmt(mech - E0, 4) << " | "
-                << fmt(last.kinetic, 4) << " | " << (volume ? fmt(last.dissipated, 4) : "n/a")
-                << " | " << fmt(overlap) << " | " << fmt(1e3 * faceDepth) << " | " << fmt(crit)
-                << " | " << fmt(r.spec.dt / crit) << " | "
+        cost << head << scenes[i].dynamicBodies << " | " << demos::fmtNum(r.spec.dt, 3) << " | "
+             << static_cast<long long>(steps) << " | " << demos::fmtNum(sim) << " | " << demos::fmtNum(r.wall) << " | "
+             << demos::fmtNum(r.cpu) << " | " << demos::fmtNum(msStep) << " | " << demos::fmtNum(cpuStep) << " | " << demos::fmtNum(msSim)
+             << " | " << demos::fmtNum(cpuSim) << " |\n";
+        physics << head << (volume ? demos::fmtNum(kn) : "") << " | " << demos::fmtNum(E0, 6) << " | " << demos::fmtNum(Eend, 6)
+                << " | " << demos::fmtNum(Eend - E0, 3) << " | " << demos::fmtNum(mech - E0, 4) << " | "
+                << demos::fmtNum(last.kinetic, 4) << " | " << (volume ? demos::fmtNum(last.dissipated, 4) : "n/a")
+                << " | " << demos::fmtNum(overlap) << " | " << demos::fmtNum(1e3 * faceDepth) << " | " << demos::fmtNum(crit)
+                << " | " << demos::fmtNum(r.spec.dt / crit) << " | "
                 << (warnings.empty() ? "none" : joined(warnings, "; "))
                 << (status != "ok" ? " **" + status + "**" : "") << " |\n";
         auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
@@ -543,22 +529,22 @@ READING THE FIGURES
   }
 
   std::cout << "# Bullet's benchmark scenes: Bullet's impulses and the overlap-volume model\n\n"
-            << "Volume model: power potential m = 2, face stiffness kn a² = " << fmt(faceStiffness)
-            << " N/m, restitution " << fmt(restitution) << ", friction " << kFriction
-            << ", dt = " << fmt(dtFraction)
+            << "Volume model: power potential m = 2, face stiffness kn a² = " << demos::fmtNum(faceStiffness)
+            << " N/m, restitution " << demos::fmtNum(restitution) << ", friction " << kFriction
+            << ", dt = " << demos::fmtNum(dtFraction)
             << " × 2 sqrt((m/2) / k). Bullet: restitution 0, friction 0.5, "
-            << "5 iterations. " << fmt(simTime) << " s simulated per run. Wall times on a shared "
+            << "5 iterations. " << demos::fmtNum(simTime) << " s simulated per run. Wall times on a shared "
             << "2-core machine; CPU is this process's processor time.\n\n";
   // What the stiffness implies: a face pressed by one body's weight sinks m g / k, and a face
   // impact at 1 m/s between two bodies (m_eff = m / 2) reaches v sqrt(m_eff / k).
   for (const BenchScene& sc : scenes) {
-    std::cout << "- " << sc.title << ": kn = " << fmt(faceStiffness / (sc.faceArea * sc.faceArea))
-              << " N/m^5 (face " << fmt(sc.faceArea) << " m², body " << fmt(sc.mass)
+    std::cout << "- " << sc.title << ": kn = " << demos::fmtNum(faceStiffness / (sc.faceArea * sc.faceArea))
+              << " N/m^5 (face " << demos::fmtNum(sc.faceArea) << " m², body " << demos::fmtNum(sc.mass)
               << " kg); one body's weight sinks a face "
-              << fmt(1e6 * sc.mass * kGravity / faceStiffness) << " µm, a 1 m/s face impact "
-              << fmt(1e3 * std::sqrt(0.5 * sc.mass / faceStiffness))
+              << demos::fmtNum(1e6 * sc.mass * kGravity / faceStiffness) << " µm, a 1 m/s face impact "
+              << demos::fmtNum(1e3 * std::sqrt(0.5 * sc.mass / faceStiffness))
               << " mm (depth grows with the speed); dt "
-              << fmt(dtFraction * 2.0 * std::sqrt(0.5 * sc.mass / faceStiffness)) << " s.\n";
+              << demos::fmtNum(dtFraction * 2.0 * std::sqrt(0.5 * sc.mass / faceStiffness)) << " s.\n";
   }
   std::cout
       << "\n## Cost\n\n"
@@ -579,7 +565,7 @@ READING THE FIGURES
     std::cout << (i ? ";" : "") << " " << scenes[i].title;
     for (const RunOutcome& r : results[i])
       std::cout << (&r == &results[i].front() ? " " : ", ") << r.spec.label << " "
-                << fmt(0.5 * M * kGravity * kGravity * r.spec.dt * simTime) << " J";
+                << demos::fmtNum(0.5 * M * kGravity * kGravity * r.spec.dt * simTime) << " J";
   }
   std::cout << " of the losses above.\n";
 
@@ -588,10 +574,10 @@ READING THE FIGURES
       << "\nCPU cost ratio per simulated second, volume / bullet 1/60 and volume / bullet 1/240:";
   for (std::size_t i = 0; i < scenes.size(); ++i) {
     const double b60 = results[i][0].cpu, b240 = results[i][1].cpu, v = results[i][2].cpu;
-    std::cout << (i ? ";" : "") << " " << scenes[i].title << " " << fmt(v / b60) << ", "
-              << fmt(v / b240);
+    std::cout << (i ? ";" : "") << " " << scenes[i].title << " " << demos::fmtNum(v / b60) << ", "
+              << demos::fmtNum(v / b240);
   }
-  std::cout << "\nTotal wall time " << fmt(totalWall) << " s.\n\n";
+  std::cout << "\nTotal wall time " << demos::fmtNum(totalWall) << " s.\n\n";
 
   bool chart = false;
   if (!noPng) {

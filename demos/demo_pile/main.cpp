@@ -2,8 +2,6 @@
 // settled with friction, for each contact method and time step: the angle of repose and the
 // heap height measured from the final body poses, the energy dissipated, the residual motion
 // and the cost per simulated second.
-#include <time.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -16,7 +14,11 @@
 #include <string>
 #include <vector>
 
+#include <btBulletDynamicsCommon.h>
+#include <bullet_ext/bullet_shapes.h>
+
 #include "demo_scene.h"
+#include "demo_text.h"
 #include "gnuplot.h"
 
 namespace {
@@ -125,33 +127,18 @@ struct Outcome {
   double height = NAN, runout = NAN, maxOverlap = NAN;
   Fit fit;
   double quadrantMin = NAN, quadrantMax = NAN;
-  int maxContacts = 0;
+  int maxContacts = 0, atWalls = -1;
+  std::size_t released = 0;
+  double injected = NAN;
   std::vector<std::string> warnings;
   std::vector<Sample> series;
   std::vector<Ring> profile;
 };
 
-double processSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-std::string fmtNum(double x, int precision = 3) {
-  if (!std::isfinite(x)) return "n/a";
-  std::ostringstream s;
-  s.precision(precision);
-  s << x;
-  return s.str();
-}
-
-std::string dtLabel(double dt) {
-  if (std::abs(dt - 1.0 / 60) < 1e-12) return "1/60";
-  if (std::abs(dt - 1.0 / 240) < 1e-12) return "1/240";
-  return fmtNum(dt, 2);
-}
-
-json numberOrNull(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+using demos::dtLabel;
+using demos::fmtNum;
+using demos::numberOrNull;
+using demos::processSeconds;
 
 double faceArea(const ConvexPolyhedron& P, int f) {
   const int* idx = P.face(f);
@@ -210,18 +197,33 @@ Mat3 randomRotation(std::mt19937& rng) {
   return q.toRotationMatrix();
 }
 
+// The container (static boxes: a floor whose top is z = 0 and four walls) and the pour.
+struct PourDef {
+  double halfWidth = 0.6;      // inner half width of the square container (m)
+  double wallHeight = 0.25;    // wall height above the floor (m)
+  double hopperRadius = 0.22;  // release columns within this radius of the centre (m)
+  double spacing = 0.062;      // column spacing (m): more than twice the largest grain radius
+  double gap = 0.005;          // release height above the local surface (m)
+  double period = 0.06;        // time between waves (s)
+  double speed = 0.5;          // release speed, downwards (m/s): a grain clears its height in a period
+};
+constexpr int kFirstGrain = 5;  // bodies 0..4: floor and walls
+constexpr double kG = 9.81;
+
 struct Pile {
   std::vector<Grain> grains;
-  std::vector<Vec3> position;
-  std::vector<Mat3> orientation;
+  std::vector<Mat3> orientation;          // at release
+  std::vector<Vec3> parked;               // reservoir positions, far from the container
+  std::vector<Eigen::Vector2d> columns;   // release columns (x, y)
+  std::vector<Eigen::Vector2d> jitter;    // each grain's offset from its column
   double meanFaceArea = 0, meanDiameter = 0, totalMass = 0;
+  int waves = 0;
 };
 
-// A steep cone of stacked grains: square-grid sites (spacing 6.2 cm, more than twice the largest
-// grain radius, so that grains of neighbouring sites never touch), each grain going onto the
-// site whose top z plus r tan(slope) is lowest, which builds a cone of that slope; in a stack each
-// grain's lowest vertex sits 2 mm above the highest vertex of the one below.
-Pile makePile(int n, double slopeDeg, unsigned seed) {
+// The grains, their release orientations and the hopper's columns: a square grid of `spacing`
+// within hopperRadius of the centre; wave k releases grains k*C .. k*C + C - 1 (C columns), one
+// per column. Until its release a grain is parked on a sparse lattice beside the container.
+Pile makePile(int n, const PourDef& pour, unsigned seed) {
   std::mt19937 rng(seed);
   Pile pile;
   double faceSum = 0;
@@ -232,30 +234,19 @@ Pile makePile(int n, double slopeDeg, unsigned seed) {
     pile.totalMass += pile.grains.back().mass;
   }
   pile.meanFaceArea = faceSum / faces;
-  const double spacing = 0.062, gap = 0.002, tanSlope = std::tan(slopeDeg * kPi / 180);
-  std::uniform_real_distribution<double> jitter(-0.001, 0.001);
-  struct Site {
-    double x, y, r, top;
-  };
-  std::vector<Site> sites;
-  const int half = static_cast<int>(std::sqrt(static_cast<double>(n))) + 2;
+  const int half = static_cast<int>(pour.hopperRadius / pour.spacing) + 1;
   for (int i = -half; i <= half; ++i)
     for (int j = -half; j <= half; ++j)
-      sites.push_back({i * spacing, j * spacing, std::hypot(i * spacing, j * spacing), 0.0});
+      if (std::hypot(i, j) * pour.spacing <= pour.hopperRadius)
+        pile.columns.emplace_back((i + 0.5) * pour.spacing, (j + 0.5) * pour.spacing);
+  const int C = static_cast<int>(pile.columns.size());
+  pile.waves = (n + C - 1) / C;
+  std::uniform_real_distribution<double> jitter(-0.004, 0.004);
+  const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n))));
   for (int k = 0; k < n; ++k) {
-    const Mat3 R = randomRotation(rng);
-    double lo = 1e300, hi = -1e300;
-    for (const Vec3& v : pile.grains[static_cast<std::size_t>(k)].vertices) {
-      lo = std::min(lo, (R * v).z());
-      hi = std::max(hi, (R * v).z());
-    }
-    Site* best = &sites.front();
-    for (Site& st : sites)
-      if (st.top + st.r * tanSlope < best->top + best->r * tanSlope) best = &st;
-    const double z = best->top + gap - lo;
-    pile.position.emplace_back(best->x + jitter(rng), best->y + jitter(rng), z);
-    pile.orientation.push_back(R);
-    best->top = z + hi;
+    pile.orientation.push_back(randomRotation(rng));
+    pile.jitter.emplace_back(jitter(rng), jitter(rng));
+    pile.parked.emplace_back(pour.halfWidth + 2.0 + 0.08 * (k % side), 0.08 * (k / side - side / 2), 0.5);
   }
   return pile;
 }
@@ -269,8 +260,9 @@ double penetrationKn(const Pile& pile, double kn, double given, const std::strin
   return method == "penetration_mpr" ? face : face / 4;
 }
 
-json pileScene(const Pile& pile, const Case& c, double kn, double penKn, long long steps, long long every) {
-  json doc = demos::sceneDoc(c.method, c.dt, steps, Vec3(0, 0, -9.81));
+json pileScene(const Pile& pile, const PourDef& pour, const Case& c, double kn, double penKn, long long steps,
+               long long every) {
+  json doc = demos::sceneDoc(c.method, c.dt, steps, Vec3(0, 0, -kG));
   doc["output_every"] = every;
   json& contact = doc["contact"];
   contact["potential"] = json{{"model", "power"}, {"kn", kn}, {"m", 2.0}};
@@ -283,14 +275,91 @@ json pileScene(const Pile& pile, const Case& c, double kn, double penKn, long lo
     contact["patch_damping"] = true;
     contact["penetration"] = json{{"kn", penetrationKn(pile, kn, penKn, c.method)}, {"exponent", 1.0}};
   }
-  doc["bodies"].push_back(demos::planeBody("floor", Vec3::UnitZ(), 0.0));
+  // Floor (top at z = 0) and walls, 5 cm thick, as static boxes.
+  const double L = pour.halfWidth, t = 0.05, H = pour.wallHeight;
+  doc["bodies"].push_back(demos::boxBody("floor", Vec3(L + 2 * t, L + 2 * t, t), 0.0, Vec3(0, 0, -t)));
+  doc["bodies"].push_back(demos::boxBody("wall+x", Vec3(t, L + 2 * t, 0.5 * H), 0.0, Vec3(L + t, 0, 0.5 * H)));
+  doc["bodies"].push_back(demos::boxBody("wall-x", Vec3(t, L + 2 * t, 0.5 * H), 0.0, Vec3(-L - t, 0, 0.5 * H)));
+  doc["bodies"].push_back(demos::boxBody("wall+y", Vec3(L, t, 0.5 * H), 0.0, Vec3(0, L + t, 0.5 * H)));
+  doc["bodies"].push_back(demos::boxBody("wall-y", Vec3(L, t, 0.5 * H), 0.0, Vec3(0, -L - t, 0.5 * H)));
   for (std::size_t i = 0; i < pile.grains.size(); ++i) {
     const Eigen::Quaterniond q(pile.orientation[i]);
     doc["bodies"].push_back(demos::hullBody("g" + std::to_string(i), pile.grains[i].vertices, pile.grains[i].mass,
-                                            pile.position[i], json::array({q.x(), q.y(), q.z(), q.w()})));
+                                            pile.parked[i], json::array({q.x(), q.y(), q.z(), q.w()})));
   }
   return doc;
 }
+
+// The hopper during a run: parked grains carry no gravity and rest; wave k (at time k*period)
+// moves one grain onto each column, at rest, its lowest vertex `gap` above the highest point of
+// any released grain whose footprint may reach the column (or the floor), and gives it gravity.
+class Hopper {
+ public:
+  Hopper(const Pile& pile, const PourDef& pour) : m_pile(pile), m_pour(pour) {}
+
+  void onBuilt(const std::vector<btRigidBody*>& bodies) {
+    m_bodies.assign(bodies.begin() + kFirstGrain, bodies.end());
+    m_X_UB.clear();
+    for (std::size_t i = 0; i < m_bodies.size(); ++i) {
+      const Eigen::Quaterniond q(m_pile.orientation[i]);
+      const btTransform X_WU(btQuaternion(q.x(), q.y(), q.z(), q.w()), bullet_ext::toBullet(m_pile.parked[i]));
+      m_X_UB.push_back(X_WU.inverse() * m_bodies[i]->getWorldTransform());
+      m_bodies[i]->setGravity(btVector3(0, 0, 0));
+    }
+  }
+
+  // Releases the waves due by `time`; returns the gravity energy the released grains bring.
+  double releaseDue(double time) {
+    double added = 0;
+    const std::size_t n = m_bodies.size(), C = m_pile.columns.size();
+    while (m_released < n && time + 1e-9 >= static_cast<double>(m_released / C) * m_pour.period) {
+      const std::size_t wave = m_released / C;
+      for (; m_released < n && m_released / C == wave; ++m_released) added += release(m_released, m_released % C);
+    }
+    return added;
+  }
+  std::size_t released() const { return m_released; }
+
+ private:
+  double release(std::size_t i, std::size_t column) {
+    const Grain& g = m_pile.grains[i];
+    const Mat3& R = m_pile.orientation[i];
+    const Eigen::Vector2d xy = m_pile.columns[column] + m_pile.jitter[i];
+    double lo = 1e300;
+    for (const Vec3& v : g.vertices) lo = std::min(lo, (R * v).z());
+    double surface = 0;
+    for (std::size_t k = 0; k < m_released; ++k) {
+      const btRigidBody* b = m_bodies[k];
+      const btTransform& X = b->getWorldTransform();
+      const Eigen::Vector2d d = Eigen::Vector2d(X.getOrigin().x(), X.getOrigin().y()) - xy;
+      if (d.norm() > g.radius + m_pile.grains[k].radius) continue;
+      const auto* shape = static_cast<const btConvexShape*>(b->getCollisionShape());
+      const btVector3 up = X.getBasis().transpose() * btVector3(0, 0, 1);
+      surface = std::max(surface, (X * shape->localGetSupportingVertex(up)).z());
+    }
+    const Vec3 p(xy.x(), xy.y(), surface + m_pour.gap - lo);
+    const Eigen::Quaterniond q(R);
+    const btTransform X_WU(btQuaternion(q.x(), q.y(), q.z(), q.w()), bullet_ext::toBullet(p));
+    btRigidBody* b = m_bodies[i];
+    const btTransform X_WB = X_WU * m_X_UB[i];
+    b->setWorldTransform(X_WB);
+    b->setInterpolationWorldTransform(X_WB);
+    b->setLinearVelocity(btVector3(0, 0, -m_pour.speed));
+    b->setAngularVelocity(btVector3(0, 0, 0));
+    b->setInterpolationLinearVelocity(btVector3(0, 0, -m_pour.speed));
+    b->setInterpolationAngularVelocity(btVector3(0, 0, 0));
+    b->setGravity(btVector3(0, 0, -kG));
+    b->activate(true);
+    const double m = 1.0 / b->getInvMass();
+    return m * (kG * X_WB.getOrigin().z() + 0.5 * m_pour.speed * m_pour.speed);
+  }
+
+  const Pile& m_pile;
+  PourDef m_pour;
+  std::vector<btRigidBody*> m_bodies;
+  std::vector<btTransform> m_X_UB;
+  std::size_t m_released = 0;
+};
 
 Fit fitFlank(std::vector<Ring>& rings, double H) {
   double n = 0, sr = 0, sh = 0, srr = 0, srh = 0;
@@ -331,13 +400,17 @@ std::vector<Ring> profileOf(const std::vector<double>& r, const std::vector<doub
   return out;
 }
 
-void measureHeap(const Pile& pile, const std::vector<run_scene::BodyState>& bodies, Outcome& o) {
+void measureHeap(const Pile& pile, const PourDef& pour, const std::vector<run_scene::BodyState>& bodies,
+                 Outcome& o) {
   const std::size_t n = pile.grains.size();
   Vec3 centre = Vec3::Zero();
-  for (std::size_t i = 0; i < n; ++i) centre += bodies[i + 1].X_WU.p / static_cast<double>(n);
+  for (std::size_t i = 0; i < n; ++i) centre += bodies[i + kFirstGrain].X_WU.p / static_cast<double>(n);
   std::vector<double> r(n), top(n), az(n);
+  o.atWalls = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const bullet_ext::Pose3& X = bodies[i + 1].X_WU;
+    const bullet_ext::Pose3& X = bodies[i + kFirstGrain].X_WU;
+    const double wallGap = pour.halfWidth - X.p.head<2>().cwiseAbs().maxCoeff();
+    if (wallGap < pile.grains[i].radius + 0.002) ++o.atWalls;
     const Vec3 d = X.p - centre;
     r[i] = d.head<2>().norm();
     az[i] = std::atan2(d.y(), d.x());
@@ -374,30 +447,32 @@ void measureHeap(const Pile& pile, const std::vector<run_scene::BodyState>& bodi
   }
 }
 
-Outcome runCase(const Pile& pile, const Case& c, double kn, double penKn, double duration) {
+Outcome runCase(const Pile& pile, const PourDef& pour, const Case& c, double kn, double penKn, double duration) {
   Outcome o;
   o.c = c;
   o.label = c.method + " dt " + dtLabel(c.dt);
-  // About 300 series rows; body states at each tenth of the run.
+  // A series row about every 10 ms (the hopper acts at rows); body states at each tenth of the run.
   long long steps = std::max(10LL, std::llround(duration / c.dt));
-  const long long every = std::max(1LL, steps / 300);
+  const long long every = std::max(1LL, std::llround(0.01 / c.dt));
   const long long tenth = (steps / 10 + every - 1) / every * every;
   steps = 10 * tenth;
   o.stepsRequested = steps;
-  const json doc = pileScene(pile, c, kn, penKn, steps, every);
+  const json doc = pileScene(pile, pour, c, kn, penKn, steps, every);
 
+  // Energy: E0 = 0 (parked grains carry no gravity); each release adds m g z, counted in
+  // `injected`; the drift is the ledger's total minus what the releases brought.
+  Hopper hopper(pile, pour);
   std::vector<Sample> series;
-  bool haveE0 = false;
-  double E0 = 0;
+  double injected = 0, worstDrift = 0;
   std::vector<run_scene::BodyState> atFourFifths, last;
   run_scene::RunOptions opt;
+  opt.hooks.onBuilt = [&](btDiscreteDynamicsWorld&, bullet_ext::ContactWorld*,
+                          const std::vector<btRigidBody*>& bodies) { hopper.onBuilt(bodies); };
   opt.hooks.onRow = [&](const run_scene::SeriesRow& r) {
     const double mech = r.kinetic + r.gravity + r.contact;
-    if (!haveE0) {
-      haveE0 = true;
-      E0 = mech;
-    }
-    series.push_back(Sample{r.time, r.kinetic, mech - E0, r.dissipated, r.contacts});
+    worstDrift = std::max(worstDrift, std::abs(r.total - injected));
+    series.push_back(Sample{r.time, r.kinetic, mech - injected, r.dissipated, r.contacts});
+    injected += hopper.releaseDue(r.time);
   };
   opt.hooks.bodiesEvery = tenth;
   opt.hooks.onBodies = [&](long long step, const std::vector<run_scene::BodyState>& bodies) {
@@ -415,9 +490,11 @@ Outcome runCase(const Pile& pile, const Case& c, double kn, double penKn, double
   o.simTime = demos::summaryNumber(s, "sim_time");
   o.wall = demos::summaryNumber(s, "wall_seconds");
   o.criticalDt = demos::summaryNumber(s, "critical_dt");
-  o.ledgerError = demos::summaryNumber(s, "max_rel_energy_error");
   o.maxOverlap = demos::summaryNumber(s, "max_overlap_ratio");
   o.maxContacts = s.value("max_contacts", 0);
+  o.released = hopper.released();
+  o.injected = injected;
+  o.ledgerError = injected > 0 ? worstDrift / injected : NAN;
   if (s.contains("warnings"))
     for (const auto& w : s["warnings"]) o.warnings.push_back(w.get<std::string>());
   o.series = std::move(series);
@@ -426,12 +503,13 @@ Outcome runCase(const Pile& pile, const Case& c, double kn, double penKn, double
     o.dissipated = c.method == "bullet" ? NAN : o.series.back().dissipated;
     o.finalKinetic = o.series.back().kinetic;
   }
-  if (o.status == "ok" && o.steps == steps && !last.empty()) {
-    measureHeap(pile, last, o);
+  if (o.status == "ok" && o.steps == steps && !last.empty() && o.released == pile.grains.size()) {
+    measureHeap(pile, pour, last, o);
     if (!atFourFifths.empty()) {
       double sum = 0;
-      for (std::size_t i = 1; i < last.size(); ++i) sum += (last[i].X_WU.p - atFourFifths[i].X_WU.p).norm();
-      o.creepMm = 1e3 * sum / static_cast<double>(last.size() - 1);
+      for (std::size_t i = kFirstGrain; i < last.size(); ++i)
+        sum += (last[i].X_WU.p - atFourFifths[i].X_WU.p).norm();
+      o.creepMm = 1e3 * sum / static_cast<double>(last.size() - kFirstGrain);
     }
   }
   return o;
@@ -467,7 +545,7 @@ std::string seriesChart(const std::string& csv, const std::string& png, const st
     << "set output '" << png << "'\n"
     << "set datafile separator ','\n"
     << "set multiplot layout 2,1 title 'Pile of " << grains
-    << " random convex hulls slumping from a 50 deg cone onto a floor (mu = 0.5, e = 0.3)'\n"
+    << " random convex hulls poured into a box (mu = 0.5, e = 0.3)'\n"
     << "set grid\nset key at screen 0.99,0.9 right top\nset xlabel 'time (s)'\n"
     << "set lmargin at screen 0.08\nset rmargin at screen 0.72\n"
     << "set title 'kinetic energy'\nset ylabel 'J'\nset logscale y\n"
@@ -516,21 +594,25 @@ int main(int argc, char** argv) {
       "wall time per simulated second."};
   std::string outDir = ".";
   bool noPng = false, quick = false, all = false;
-  double duration = 1.0, kn = 8e9, slope = 50, penKn = 0;
+  double settle = 0.5, kn = 8e9, penKn = 0;
+  PourDef pour;
   int grains = 1000;
   unsigned seed = 11;
   std::vector<std::string> only;
   app.add_option("--out-dir", outDir, "directory for demo_pile*.csv and demo_pile*.png")->capture_default_str();
   app.add_flag("--no-png", noPng, "do not run gnuplot");
-  app.add_flag("--quick", quick, "100 grains, 0.5 s, one dt per method");
+  app.add_flag("--quick", quick, "100 grains, hopper radius 0.1 m, settle 0.3 s, one dt per method");
   app.add_flag("--all", all, "the full set of methods and time steps (longer)");
-  app.add_option("--duration", duration, "simulated time per run (s)")
+  app.add_option("--settle", settle, "simulated time after the last wave (s)")
       ->capture_default_str()
-      ->check(CLI::Range(0.01, 100.0));
+      ->check(CLI::Range(0.0, 100.0));
   app.add_option("--grains", grains, "number of hulls")->capture_default_str()->check(CLI::Range(1, 100000));
-  app.add_option("--slope", slope, "slope of the initial cone (degrees)")
+  app.add_option("--hopper-radius", pour.hopperRadius, "release columns within this radius of the centre (m)")
       ->capture_default_str()
-      ->check(CLI::Range(5.0, 80.0));
+      ->check(CLI::Range(0.03, 0.5));
+  app.add_option("--wave-period", pour.period, "time between waves (s)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 1.0));
   app.add_option("--kn", kn, "volume model stiffness (power m = 2, N/m^5)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -548,7 +630,8 @@ int main(int argc, char** argv) {
   }
   if (quick) {
     if (app.count("--grains") == 0) grains = 100;
-    duration = std::min(duration, 0.5);
+    if (app.count("--hopper-radius") == 0) pour.hopperRadius = 0.1;
+    if (app.count("--settle") == 0) settle = 0.3;
   }
 
   std::vector<Case> cases;
@@ -559,25 +642,27 @@ int main(int argc, char** argv) {
   if (quick) {
     dts = {{"volume", {1e-3}}, {"penetration", {1e-3}}, {"penetration_mpr", {1e-3}}, {"bullet", {1.0 / 240}}};
   } else if (all) {
-    dts = {{"volume", {1e-3, 5e-4}},
+    dts = {{"volume", {1e-3, 7e-4, 5e-4}},
            {"penetration", {1e-3}},
-           {"penetration_mpr", {1e-3}},
-           {"bullet", {1.0 / 60, 1.0 / 240, 1e-3}}};
+           {"penetration_mpr", {1e-3, 7e-4}},
+           {"bullet", {1.0 / 60, 1.0 / 240, 1.0 / 360, 1e-3}}};
   } else {
-    dts = {{"volume", {1e-3}}, {"penetration_mpr", {1e-3}}, {"bullet", {1.0 / 240}}};
+    dts = {{"volume", {1e-3, 7e-4}}, {"penetration_mpr", {1e-3}}, {"bullet", {1.0 / 240, 1.0 / 360}}};
   }
   for (const std::string& m : demos::allMethods())
     if (want(m))
       for (double dt : dts[m]) cases.push_back({m, dt});
 
   const auto t0 = std::chrono::steady_clock::now();
-  const Pile pile = makePile(grains, slope, seed);
+  const Pile pile = makePile(grains, pour, seed);
+  const double duration = pile.waves * pour.period + settle;
   std::cerr << kDemo << ": " << grains << " grains, " << fmtNum(pile.totalMass) << " kg, mean diameter "
-            << fmtNum(pile.meanDiameter) << " m, mean face area " << fmtNum(pile.meanFaceArea) << " m^2\n";
+            << fmtNum(pile.meanDiameter) << " m, mean face area " << fmtNum(pile.meanFaceArea) << " m^2, " << pile.columns.size()
+            << " columns, " << pile.waves << " waves, " << fmtNum(duration) << " s per run\n";
   std::vector<Outcome> runs;
   bool failed = false;
   for (const Case& c : cases) {
-    runs.push_back(runCase(pile, c, kn, penKn, duration));
+    runs.push_back(runCase(pile, pour, c, kn, penKn, duration));
     const Outcome& o = runs.back();
     std::cerr << kDemo << ": " << o.label << ": " << o.status << ", " << fmtNum(o.wall) << " s wall, "
               << o.warnings.size() << " warning(s)\n";

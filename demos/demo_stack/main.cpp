@@ -2,8 +2,6 @@
 // standing, run with every contact method at two or three time steps each. Per run it charts the
 // energy, the number of contacts and the top box's drift and tilt against time, and reports the
 // final resting state.
-#include <time.h>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -17,6 +15,7 @@
 #include <vector>
 
 #include "demo_scene.h"
+#include "demo_text.h"
 #include "gnuplot.h"
 
 namespace {
@@ -97,27 +96,10 @@ struct Outcome {
   std::vector<Sample> series;
 };
 
-double processSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-std::string fmtNum(double x, int precision = 3) {
-  if (!std::isfinite(x)) return "n/a";
-  std::ostringstream s;
-  s.precision(precision);
-  s << x;
-  return s.str();
-}
-
-std::string dtLabel(double dt) {
-  if (std::abs(dt - 1.0 / 60) < 1e-12) return "1/60";
-  if (std::abs(dt - 1.0 / 240) < 1e-12) return "1/240";
-  return fmtNum(dt, 2);
-}
-
-json numberOrNull(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+using demos::dtLabel;
+using demos::fmtNum;
+using demos::numberOrNull;
+using demos::processSeconds;
 
 // The tower's initial body frames (box i at index i + 1 of the scene; 0 is the ground).
 struct Tower {
