@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DBULLET_EXT_DEMOS=ON >/dev/null
+# The library defaults (OpenMP off: the figures are single-threaded).
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DBULLET_EXT_DEMOS=ON -DBULLET_EXT_OPENMP=OFF >/dev/null
 demos=(demo_contact_stiffness demo_tessellation demo_closed_path_2d demo_closed_path_3d demo_normal_sweep
        demo_corner_impact demo_bounce demo_stack demo_pile demo_benchmark_scenes demo_pareto demo_stability)
 cmake --build build -j2 --target "${demos[@]}"

@@ -974,6 +974,29 @@ TEST(RunSceneWarnings, BodyWhollyInsideAnotherIsReported) {
   EXPECT_EQ(warningsOf(runDoc(scene, "--method bullet").summary), "");
 }
 
+// An overlap of a third of the smaller box (a 0.3 m cube pushed 0.1 m into a static slab) is
+// far outside the small-overlap regime: the runner names the fraction; a 1 % overlap is quiet.
+TEST(RunSceneWarnings, DeepOverlapIsReported) {
+  const auto scene = [](double depth) {
+    return json{{"dt", 1e-5},
+                {"steps", 3},
+                {"gravity", {0, 0, 0}},
+                {"bodies",
+                 {{{"id", "slab"}, {"shape", "box"}, {"half_extents", {1, 1, 0.5}}, {"mass", 0}},
+                  {{"id", "cube"},
+                   {"shape", "box"},
+                   {"half_extents", {0.15, 0.15, 0.15}},
+                   {"mass", 1},
+                   {"position", {0.1, -0.2, 0.5 + 0.15 - depth}}}}}};
+  };
+  const SceneRun deep = runDoc(scene(0.1), "--method volume");
+  EXPECT_EQ(deep.status, 0) << deep.err;
+  const std::string w = warningsOf(deep.summary);
+  EXPECT_NE(w.find("step 0: an overlap reached 0.333 of the smaller body's volume"), std::string::npos) << w;
+  const SceneRun shallow = runDoc(scene(0.003), "--method volume");
+  EXPECT_EQ(warningsOf(shallow.summary), "");
+}
+
 TEST(RunSceneWarnings, BlowUpStopsWithStatusThree) {
   // Undamped (restitution 1): the implicit dashpot would otherwise hold even this contact.
   json scene = loadScene("box_drop.json");

@@ -1,7 +1,7 @@
-// demo_pile: a heap of random convex hulls slumping from a steep cone onto a floor,
+// demo_pile: random convex hulls poured from a hopper into a box-shaped container, in waves,
 // settled with friction, for each contact method and time step: the angle of repose and the
-// heap height measured from the final body poses, the energy dissipated, the residual motion
-// and the cost per simulated second.
+// height of the centre heap measured from the final body poses, the energy dissipated, the
+// residual motion and the cost per simulated second.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -35,15 +35,19 @@ constexpr const char* kFooter = R"(SCENE
   N random convex hulls (--grains, default 1000; seeded by --seed): each the hull of 8 to 20
   points spread over an ellipsoid of semi-axes s*(a, b, c), s uniform in [2, 3] cm, a, b, c
   uniform in [0.7, 1] (so 3 to 6 cm across), every point a vertex of its hull; density
-  2500 kg/m^3 (about 50 g each). They start at rest, randomly turned, stacked into a cone
-  steeper than the heap can hold (--slope, default 50 deg): columns on a square grid of
-  6.2 cm (neighbouring columns never touch), each grain put on the column whose top plus
-  r tan(slope) is lowest, 2 mm above the grain below. Released at t = 0 (a hopper's charge
-  dumped in place), the cone slumps into a heap on the static floor (a plane, z = 0). The
-  grains fall only a few mm to a few cm: contacts start slow, which soft penalty contacts
-  at a millisecond step can resolve (a real pour from a height cannot be at this cost).
-  Gravity 9.81 m/s^2, every body kept awake. Contact for every method: friction 0.5,
-  restitution 0.3.
+  2500 kg/m^3 (about 50 g each). Container: static boxes, a floor (top at z = 0) and four
+  walls 0.25 m high around a 1.2 m x 1.2 m inside. Pour: a hopper over the centre of the
+  floor, columns on a 6.2 cm square grid within --hopper-radius (default 0.28 m: 69
+  columns) of the centre. Every --wave-period (default 0.06 s) a wave drops one grain per
+  column, randomly turned, moving down at 0.5 m/s, its lowest vertex 5 mm above the highest
+  point of the released grains that could touch it (or the floor): the spout rides on the
+  growing heap, so grains land at about 0.6 m/s, which soft penalty contacts at a
+  millisecond step resolve. Until its wave a grain is parked, at rest and without gravity,
+  on a sparse lattice 2 m beside the container (no contacts). The run lasts the pour
+  (waves x period) plus --settle (default 0.4 s). Gravity 9.81 m/s^2, every body kept
+  awake. Contact for every method: friction 0.5, restitution 0.3; no rolling resistance
+  (the library has none; the volume model's patch damping and patch friction act over the
+  contact patch).
     volume           power potential m = 2 with kn (--kn, default 8e9 N/m^5): a patch of
                      area S is a spring kn S^2; patch damping and friction (defaults).
     penetration      F = kn_p d at Bullet's points (GJK/EPA manifolds, up to 4 points a
@@ -52,32 +56,35 @@ constexpr const char* kFooter = R"(SCENE
     penetration_mpr  the same law at libccd MPR's one point per pair, kn_p = kn S_p^2.
     bullet           Bullet's impulses; each body's Bullet friction sqrt(0.5) and
                      restitution sqrt(0.3) (Bullet multiplies the two bodies' values).
-  Default runs (cut to fit a few minutes: 1000 hulls cost 20-90 processor seconds per
-  simulated second per run): volume at 1e-3 s, penetration_mpr at 1e-3 s, bullet at 1/240 s,
-  each for --duration (default 1 s). --all: volume 1e-3 and 5e-4, penetration 1e-3,
-  penetration_mpr 1e-3, bullet 1/60, 1/240 and 1e-3 (about 5 times longer).
-  --quick: 100 grains, 0.5 s, one dt per method (all four methods).
+  Default runs (cut to fit about 6 minutes): volume at 1e-3 and 7e-4 s, penetration_mpr at
+  1e-3 s, bullet at 1/240 and 1/360 s. --all: volume 1e-3, 7e-4 and 5e-4, penetration 1e-3,
+  penetration_mpr 1e-3 and 7e-4, bullet 1/60, 1/240, 1/360 and 1e-3 (about 3 times longer).
+  --quick: 100 grains, hopper radius 0.1 m (9 columns), settle 0.3 s, one dt per method
+  (all four methods).
 
-MEASURES (from the final body poses)
+MEASURES (from the final body poses: a centre heap, free of the walls)
   Heap centre: the mean horizontal position of the grains. Each grain's top is its highest
   vertex; r is the horizontal distance of its centre from the heap centre. Profile: the
   radius is cut into rings one mean grain diameter wide; a ring's surface height h(r) is the
   highest top among the grains whose centres lie in it (rings with fewer than 3 grains are
   dropped). Heap height H: the largest h. Angle of repose: a least-squares line
   h = h0 - tan(theta) r fitted to the rings on the flank, those with 0.15 H < h < 0.85 H
-  (this leaves out the flat top and the toe, where the heap thins to single grains);
-  theta = atan of minus its slope, in degrees. The same fit in each of the four quadrants
-  about the centre gives the spread (min and max of the four). Runout: the radius within
-  which 95 % of the grains' centres lie.
+  (this leaves out the flat top under the hopper and the toe, where the heap thins to
+  single grains); theta = atan of minus its slope, in degrees. The same fit in each of the
+  four quadrants about the centre gives the spread (min and max of the four; n/a when a
+  quadrant has fewer than 3 flank rings). Runout: the radius within which 95 % of the
+  grains' centres lie. At walls: grains whose centre is within their radius + 2 mm of a
+  wall (0 means the heap stands free of the walls, as the measure assumes).
   Residual motion: the final kinetic energy, and creep, the grains' mean displacement over
-  the last fifth of the run (mm). Energy: E_mech = kinetic + gravity + contact potential;
-  its change from the start (J, what the heap lost), what the penalty ledger counts as
-  dissipated, and the ledger error max |E_mech + dissipated - E0| / |E0| (the runner's
-  max_rel_energy_error; for bullet, which reports no dissipation, it is Bullet's own loss).
-  Cost: wall seconds per simulated second (the machine may be shared) and this process's
-  processor seconds per simulated second. Warnings: the runner's (RunResult summary), e.g.
-  dt above 0.3 of the critical step, or a body wholly inside another; the volume runs are
-  chosen so that none fire.
+  the last fifth of the run (mm). Energy: E_mech = kinetic + gravity + contact potential.
+  Parked grains carry no gravity, so E = 0 at the start and each release brings its
+  m g z + m v^2 / 2 ("injected"). E - E0: E_mech minus the injected energy at the end (what
+  the heap lost); dissipated: what the penalty ledger counts; ledger error: max over the
+  series rows of |E_mech + dissipated - injected| / (total injected) (for bullet, which
+  reports no dissipation, it is Bullet's own loss). Cost: wall seconds per simulated second
+  (the machine may be shared) and this process's processor seconds per simulated second.
+  Warnings: the runner's (RunResult summary), e.g. dt above 0.3 of the critical step, or a
+  body wholly inside another; the volume runs are chosen so that none fire.
 
 OUTPUT
   DIR/demo_pile.csv          one row per run: the figures above.
@@ -85,8 +92,8 @@ OUTPUT
   DIR/demo_pile_profile.csv  run,method,dt,r,h,grains,fit_h (fit_h: the fitted line on the
                              rings used by the fit, empty elsewhere).
   DIR/demo_pile.png          kinetic energy (log scale) and active contacts against time, one
-                             line per run: a settled heap's kinetic energy falls by orders of
-                             magnitude; a still-moving one stays high.
+                             line per run: kinetic energy stays up while the waves land and
+                             falls by orders of magnitude once a heap settles after the pour.
   DIR/demo_pile_profile.png  the heap's surface height against radius per run (points), the
                              fitted flank (dashed) and its angle in the key.
   stdout: a markdown table, then a JSON line with every run's figures.)";
@@ -201,7 +208,7 @@ Mat3 randomRotation(std::mt19937& rng) {
 struct PourDef {
   double halfWidth = 0.6;      // inner half width of the square container (m)
   double wallHeight = 0.25;    // wall height above the floor (m)
-  double hopperRadius = 0.22;  // release columns within this radius of the centre (m)
+  double hopperRadius = 0.28;  // release columns within this radius of the centre (m)
   double spacing = 0.062;      // column spacing (m): more than twice the largest grain radius
   double gap = 0.005;          // release height above the local surface (m)
   double period = 0.06;        // time between waves (s)
@@ -586,15 +593,15 @@ std::string profileChart(const std::string& csv, const std::string& png, const s
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "demo_pile: a heap of random convex hulls (8 to 20 vertices, 3 to 6 cm) slumping from a "
-      "steep cone onto a floor, with friction, until it rests, for the overlap-volume "
-      "model, the penetration penalty (Bullet's points and libccd MPR's) and Bullet's own "
-      "contacts at one or two time steps each. It reports the angle of repose and the heap "
-      "height measured from the final poses, the energy lost, the residual motion and the "
-      "wall time per simulated second."};
+      "demo_pile: random convex hulls (8 to 20 vertices, 3 to 6 cm) poured in waves from a "
+      "hopper into a box-shaped container, with friction, until the heap rests, for the "
+      "overlap-volume model, the penetration penalty (Bullet's points and libccd MPR's) and "
+      "Bullet's own contacts at one or two time steps each. It reports the angle of repose and "
+      "the height of the centre heap measured from the final poses, the energy lost, the "
+      "residual motion and the wall time per simulated second."};
   std::string outDir = ".";
   bool noPng = false, quick = false, all = false;
-  double settle = 0.5, kn = 8e9, penKn = 0;
+  double settle = 0.4, kn = 8e9, penKn = 0;
   PourDef pour;
   int grains = 1000;
   unsigned seed = 11;
@@ -682,12 +689,12 @@ int main(int argc, char** argv) {
   {
     demos::CsvFile f(summaryCsv,
                      "run,method,dt,grains,steps,sim_time,status,angle_deg,angle_quadrant_min,angle_quadrant_max,"
-                     "fit_rings,height_m,runout_m,final_kinetic_J,creep_mm,energy_change_J,dissipated_J,"
+                     "fit_rings,height_m,runout_m,at_walls,final_kinetic_J,creep_mm,energy_change_J,dissipated_J,"
                      "ledger_error,critical_dt,dt_over_critical,max_overlap_ratio,max_contacts,wall_s,"
                      "wall_per_sim_s,cpu_per_sim_s,warnings");
     for (const Outcome& o : runs) {
       f.row(o.label, o.c.method, o.c.dt, grains, o.steps, o.simTime, o.status, o.fit.angleDeg, o.quadrantMin,
-            o.quadrantMax, o.fit.rings, o.height, o.runout, o.finalKinetic, o.creepMm, o.energyChange, o.dissipated,
+            o.quadrantMax, o.fit.rings, o.height, o.runout, o.atWalls, o.finalKinetic, o.creepMm, o.energyChange, o.dissipated,
             o.ledgerError, o.criticalDt, o.c.dt / o.criticalDt, o.maxOverlap, o.maxContacts, o.wall,
             o.wall / o.simTime, o.cpu / o.simTime, o.warnings.size());
     }
@@ -712,14 +719,14 @@ int main(int argc, char** argv) {
   std::cout << "# demo_pile: " << grains << " hulls (" << fmtNum(pile.totalMass) << " kg, mean diameter "
             << fmtNum(100 * pile.meanDiameter) << " cm), " << fmtNum(duration) << " s per run, volume kn "
             << fmtNum(kn) << "\n\n"
-            << "| run | angle of repose (deg) | quadrants (deg) | height (m) | runout (m) | final KE (J) | creep (mm) "
+            << "| run | angle of repose (deg) | quadrants (deg) | height (m) | runout (m) | at walls | final KE (J) | creep (mm) "
                "| E - E0 (J) | dissipated (J) | ledger error | dt / critical | wall s / sim s | CPU s / sim s | "
                "warnings |\n"
-            << "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+            << "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
   for (const Outcome& o : runs) {
     std::cout << "| " << o.label << (o.status == "ok" ? "" : " (" + o.status + ")") << " | "
               << fmtNum(o.fit.angleDeg) << " | " << fmtNum(o.quadrantMin) << " - " << fmtNum(o.quadrantMax) << " | "
-              << fmtNum(o.height) << " | " << fmtNum(o.runout) << " | " << fmtNum(o.finalKinetic, 2) << " | "
+              << fmtNum(o.height) << " | " << fmtNum(o.runout) << " | " << o.atWalls << " | " << fmtNum(o.finalKinetic, 2) << " | "
               << fmtNum(o.creepMm, 2) << " | " << fmtNum(o.energyChange) << " | " << fmtNum(o.dissipated) << " | "
               << fmtNum(o.ledgerError, 2) << " | " << fmtNum(o.c.dt / o.criticalDt, 2) << " | "
               << fmtNum(o.wall / o.simTime) << " | " << fmtNum(o.cpu / o.simTime) << " | " << o.warnings.size()
@@ -752,6 +759,7 @@ int main(int argc, char** argv) {
                              {"angle_quadrant_max", numberOrNull(o.quadrantMax)},
                              {"height_m", numberOrNull(o.height)},
                              {"runout_m", numberOrNull(o.runout)},
+                             {"at_walls", o.atWalls},
                              {"final_kinetic_J", numberOrNull(o.finalKinetic)},
                              {"creep_mm", numberOrNull(o.creepMm)},
                              {"energy_change_J", numberOrNull(o.energyChange)},

@@ -102,7 +102,8 @@ OUTPUT
   "static", "angle" (2D)}]} at the end. Numbers that are not finite are null.
   warnings: the scene's (unknown keys, ...), the contact world's, "dt X exceeds F × the
   critical time step Z" (dt above safe_time_step_fraction of the critical step at some
-  step; the worst is reported), bodies wholly inside another, and a blow-up.
+  step; the worst is reported), bodies wholly inside another, an overlap above 0.1 of the
+  smaller body's volume (the deepest is reported), and a blow-up.
   stderr: errors, warnings and, on a terminal and without --quiet, progress every ~2 s.
 
 EXIT STATUS

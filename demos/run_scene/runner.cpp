@@ -45,6 +45,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kBulletDefaultMargin = 0.04;
+// Overlaps deeper than this fraction of the smaller body's volume are outside the model's
+// small-overlap regime (the force of a corner grows with V^(1/3) per unit depth): a warning.
+constexpr double kDeepOverlapRatio = 0.1;
 
 std::string fmt(double x, int precision = 6) {
   std::ostringstream s;
@@ -228,6 +231,7 @@ class Runner {
   double m_worstCritical = 0;
   long long m_worstStep = -1;
   double m_maxOverlap = 0;
+  long long m_maxOverlapStep = -1;
   int m_maxContacts = 0;
   long long m_containedStep = -1;
   int m_containedPairs = 0;
@@ -578,7 +582,10 @@ void Runner::onPostTick() {
       m_pending = false;
     }
     m_maxContacts = std::max(m_maxContacts, e.contacts);
-    if (std::isfinite(e.maxOverlapRatio)) m_maxOverlap = std::max(m_maxOverlap, e.maxOverlapRatio);
+    if (std::isfinite(e.maxOverlapRatio) && e.maxOverlapRatio > m_maxOverlap) {
+      m_maxOverlap = e.maxOverlapRatio;
+      m_maxOverlapStep = state;
+    }
     const double crit = e.criticalTimeStep;
     if (crit > 0 && std::isfinite(crit)) {
       if (m_minCritical == 0 || crit < m_minCritical) m_minCritical = crit;
@@ -749,6 +756,11 @@ RunResult Runner::run() {
                        std::to_string(m_containedPairs) +
                        " pair(s) with one body wholly inside the other: the overlap model gives no "
                        "restoring force there (reduce dt or stiffen the contact)");
+  }
+  if (m_maxOverlap > kDeepOverlapRatio) {
+    warnings.push_back("step " + std::to_string(m_maxOverlapStep) + ": an overlap reached " + fmt(m_maxOverlap, 3) +
+                       " of the smaller body's volume (above " + fmt(kDeepOverlapRatio) +
+                       "): contacts this deep are outside the small-overlap regime; stiffen the contact (kn)");
   }
   if (m_blewUp) warnings.push_back(m_blowUpWarning);
   if (m_csv.is_open() && !m_csv) warnings.push_back("--out " + m_opt.csvPath + ": writing failed");
