@@ -116,7 +116,9 @@ bool boxesApart(const Vec3& a, const Vec3& b, const Mat3& R, const Mat3& absR, c
 }
 
 // |R| padded so that near-parallel edges (a cross product near zero) never claim a gap.
-Mat3 paddedAbs(const Mat3& R) { return R.cwiseAbs().array() + 1e-12; }
+Mat3 paddedAbs(const Mat3& R) {
+  return R.cwiseAbs().array() + 1e-12;
+}
 
 // The bodies' bounding boxes, each in its own frame. They contain the bodies, so apart boxes
 // prove apart bodies; for two boxes the test is exact.
@@ -189,8 +191,8 @@ Overlap3 finishOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
 template <int MaxF>
 struct PackedFaces {
   int count;
-  double cx[MaxF], cy[MaxF], cz[MaxF], r[MaxF], ex[MaxF], ey[MaxF], ez[MaxF], nx[MaxF], ny[MaxF], nz[MaxF],
-      d[MaxF];
+  double cx[MaxF], cy[MaxF], cz[MaxF], r[MaxF], ex[MaxF], ey[MaxF], ez[MaxF], nx[MaxF], ny[MaxF],
+      nz[MaxF], d[MaxF];
   void push(const Vec3& c, double radius, const Vec3& e, const Vec3& n, double offset) {
     cx[count] = c.x();
     cy[count] = c.y();
@@ -255,8 +257,8 @@ constexpr double kCullPad = 1e-6;
 // X, the face has no part inside it and is dropped.
 template <class Vertex, class Inside, class Packed>
 void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, const Vec3& e,
-              const Vec3& normal, const Packed& Q, Inside inside, LargeScratch& s, Integrator& integ,
-              SideSums& side, bool volume) {
+              const Vec3& normal, const Packed& Q, Inside inside, LargeScratch& s,
+              Integrator& integ, SideSums& side, bool volume) {
   // The faces of Q whose balls and boxes meet this one's (branch-free: the test is unpredictable).
   int nNear = 0;
   for (int k = 0; k < Q.count; ++k) {
@@ -272,7 +274,8 @@ void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, co
   for (int i = 0; i < nNear; ++i) {
     const int k = s.cut[i];
     const double d = Q.distance(k, c);
-    const double reach = std::min(r, std::abs(Q.nx[k]) * e.x() + std::abs(Q.ny[k]) * e.y() + std::abs(Q.nz[k]) * e.z());
+    const double reach = std::min(
+        r, std::abs(Q.nx[k]) * e.x() + std::abs(Q.ny[k]) * e.y() + std::abs(Q.nz[k]) * e.z());
     if (inside(d + reach)) continue;
     if (!inside(d - reach)) return;
     s.cut[nc++] = k;
@@ -336,7 +339,8 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     const Vec3 c = X_AB * B.faceCenter[g];
     const Vec3 e = absR * B.faceHalfExtents[g] + pads;
     if (cull && !(ballMeetsBounds(c, B.faceRadius[g] + pad, A) && boxMeetsBounds(c, e, A) &&
-                  !boxesApart(A.boxHalfExtents, B.faceHalfExtents[g] + pads, R, absRp, c - A.boundingCenter))) {
+                  !boxesApart(A.boxHalfExtents, B.faceHalfExtents[g] + pads, R, absRp,
+                              c - A.boundingCenter))) {
       continue;
     }
     s.cB[g] = c;
@@ -348,7 +352,8 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     const Vec3 c = Rt * A.faceCenter[f] + p_BAo;
     if (cull && !(ballMeetsBounds(c, A.faceRadius[f] + pad, B) &&
                   boxMeetsBounds(c, absRt * A.faceHalfExtents[f] + pads, B) &&
-                  !boxesApart(B.boxHalfExtents, A.faceHalfExtents[f] + pads, Rt, absRtp, c - B.boundingCenter))) {
+                  !boxesApart(B.boxHalfExtents, A.faceHalfExtents[f] + pads, Rt, absRtp,
+                              c - B.boundingCenter))) {
       continue;
     }
     s.listA[nA++] = f;
@@ -383,13 +388,14 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     for (int i = 0; i < nA; ++i) {
       const int f = s.listA[i];
       clipFace(vertexA, A.face(f), A.faceSize(f), A.faceCenter[f], A.faceRadius[f] + pad,
-               A.faceHalfExtents[f] + pads, A.planes[f].n, s.qB, InsideA{tol}, s, integ, sideA, true);
+               A.faceHalfExtents[f] + pads, A.planes[f].n, s.qB, InsideA{tol}, s, integ, sideA,
+               true);
     }
   }
   for (int i = 0; i < nB; ++i) {
     const int g = s.listB[i];
-    clipFace(vertexB, B.face(g), B.faceSize(g), s.cB[g], B.faceRadius[g] + pad, s.eB[g], s.nB[g], s.qA,
-             InsideB{tol}, s, integ, sideB, query.volume);
+    clipFace(vertexB, B.face(g), B.faceSize(g), s.cB[g], B.faceRadius[g] + pad, s.eB[g], s.nB[g],
+             s.qA, InsideB{tol}, s, integ, sideB, query.volume);
   }
 
   // Step 5, the witness: the culled sums are exact whenever A and B meet (then B meets X_A and

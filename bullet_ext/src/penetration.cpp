@@ -32,8 +32,12 @@ struct PosedPolyhedron {
   Vec3 firstDir;  // obj1 only: GJK's first search direction
 };
 
-Vec3 fromCcd(const ccd_vec3_t& v) { return Vec3(v.v[0], v.v[1], v.v[2]); }
-void toCcd(const Vec3& x, ccd_vec3_t* v) { ccdVec3Set(v, x.x(), x.y(), x.z()); }
+Vec3 fromCcd(const ccd_vec3_t& v) {
+  return Vec3(v.v[0], v.v[1], v.v[2]);
+}
+void toCcd(const Vec3& x, ccd_vec3_t* v) {
+  ccdVec3Set(v, x.x(), x.y(), x.z());
+}
 
 // The vertex of P farthest along d (body frame). A box's is read off the signs of d (vertex i
 // of makeBox has +h on the axes whose bit of i is set); other bodies scan their vertices.
@@ -82,8 +86,8 @@ struct Raw {
   Penetration3 result;
 };
 
-Raw runCcd(PenetrationSolver solver, const PosedPolyhedron& b, const PosedPolyhedron& a, const ccd_t& ccd,
-           double tol) {
+Raw runCcd(PenetrationSolver solver, const PosedPolyhedron& b, const PosedPolyhedron& a,
+           const ccd_t& ccd, double tol) {
   Raw raw;
   ccd_real_t depth = 0.0;
   ccd_vec3_t dir, pos;
@@ -106,12 +110,15 @@ Raw runCcd(PenetrationSolver solver, const PosedPolyhedron& b, const PosedPolyhe
 
 }  // namespace
 
-PenetrationDef defaultPenetrationDef() { return PenetrationDef{}; }
+PenetrationDef defaultPenetrationDef() {
+  return PenetrationDef{};
+}
 
-Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                                 const PenetrationDef& def) {
+Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                 const Pose3& X_AB, const PenetrationDef& def) {
   if (!(def.tolerance > 0.0 && def.tolerance < 1.0)) {
-    throw InvalidInput("PenetrationDef.tolerance must lie in (0, 1), got " + numberText(def.tolerance));
+    throw InvalidInput("PenetrationDef.tolerance must lie in (0, 1), got " +
+                       numberText(def.tolerance));
   }
   if (def.maxIterations < 1) {
     throw InvalidInput("PenetrationDef.maxIterations must be at least 1, got " +
@@ -143,7 +150,8 @@ Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedr
   ccd.dist_tolerance = tol;
 
   // MPR: its answer, or none (apart, touching, no finite direction).
-  if (def.solver == PenetrationSolver::Mpr) return runCcd(PenetrationSolver::Mpr, b, a, ccd, tol).result;
+  if (def.solver == PenetrationSolver::Mpr)
+    return runCcd(PenetrationSolver::Mpr, b, a, ccd, tol).result;
 
   // EPA from two GJK starts, the centre line and the x axis: either can end on a degenerate
   // simplex (the aligned cubes fail from x, a small cube deep in a corner stops on the
@@ -158,8 +166,12 @@ Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedr
   for (const Vec3& start : {b.firstDir, Vec3(Vec3::UnitX())}) {
     b.firstDir = start;
     const Raw raw = runCcd(PenetrationSolver::Epa, b, a, ccd, tol);
-    // GJK proving the bodies apart is final.
-    if (raw.code == -1) return {};
+    // GJK proving the bodies apart is final from the first start; after a valid answer it is
+    // the numerical failure the second start exists for, and the first answer stands.
+    if (raw.code == -1) {
+      if (best.ok) break;
+      return {};
+    }
     if (!raw.ok) continue;
     const double h = separation(raw.result.normal_A);
     if (h < bestH) {

@@ -491,7 +491,8 @@ PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA, const
 size_t ContactWorldImpl::pairStateBytes() const {
   size_t bytes = sizeof(VolumeContactAlgorithm) + sizeof(PairSlot);
   // Bullet's detector keeps a manifold for every non-sphere pair; MPR keeps none for pairs of
-  // polyhedra and planes (pairs with a sphere, and planar pairs, still have one).
+  // polyhedra and planes, the figure given here (pairs with a sphere, and planar pairs, still
+  // have one: add sizeof(btPersistentManifold) for those).
   if (m_def.method == ContactMethod::Penetration && m_def.penetrationDetector == PenetrationDetector::Bullet)
     bytes += sizeof(btPersistentManifold);
   return bytes;
@@ -820,6 +821,8 @@ void ContactWorldImpl::mprContact(const PairRecord& r, Contact3& c) const {
       }
     }
     if (deepest < 0) return;
+    // A face resting flat ties its vertices: the first index wins, every step, so the pair's
+    // force acts at that corner (a fixed bias of this baseline, not of the volume model).
     c.active = true;
     c.hasPoint = true;
     c.volume = -lowest;

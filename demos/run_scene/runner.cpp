@@ -240,6 +240,7 @@ class Runner {
   bullet_ext::EnergyLedger m_lastLedger;
   Clock::time_point m_start, m_lastProgress;
   std::clock_t m_cpuStart = 0;
+  std::vector<BodyState> m_states;  // reportBodies' buffer
   bool m_progressShown = false;
 };
 
@@ -454,8 +455,8 @@ void Runner::build() {
 }
 
 void Runner::reportBodies() {
-  std::vector<BodyState> states;
-  states.reserve(m_bodies.size());
+  std::vector<BodyState>& states = m_states;  // reused: no allocation per report after the first
+  states.clear();
   for (const Body& b : m_bodies) {
     const Pose3 X_WC = bullet_ext::toPose(b.rb->getWorldTransform());
     BodyState st;

@@ -39,7 +39,8 @@ struct BodyState {
   Vec3 w = Vec3::Zero();
 };
 
-// What a program embedding the runner (the demos) can watch; everything is optional.
+// What a program embedding the runner (the demos) can watch; everything is optional. The
+// hooks run inside Bullet's step (its tick callbacks): they must not throw.
 struct RunHooks {
   // After the world is built and the contact model installed (nullptr for "bullet"): a
   // chance to set per-body models or materials. bodies[i] is scene.bodies[i].

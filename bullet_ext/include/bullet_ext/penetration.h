@@ -51,20 +51,21 @@ enum class PenetrationSolver {
 
 struct Penetration3 {
   bool intersecting = false;
-  double depth = 0.0;               // the separating translation's length
-  Vec3 normal_A = Vec3::Zero();     // unit, in A: moving B by depth·(-normal_A) separates them;
-                                    // a force along normal_A pushes A out of B
-  Vec3 p_AC_A = Vec3::Zero();       // the contact point (libccd's), from A's origin, in A
+  double depth = 0.0;            // the separating translation's length
+  Vec3 normal_A = Vec3::Zero();  // unit, in A: moving B by depth·(-normal_A) separates them;
+                                 // a force along normal_A pushes A out of B
+  Vec3 p_AC_A = Vec3::Zero();    // the contact point (libccd's), from A's origin, in A
 };
 
 struct PenetrationDef {
   PenetrationSolver solver = PenetrationSolver::Mpr;
-  double tolerance = 1e-9;       // libccd's epa/mpr tolerance, relative to the bodies' size
+  double tolerance = 1e-9;  // libccd's epa/mpr tolerance, relative to the bodies' size
   int maxIterations = 500;
 };
 PenetrationDef defaultPenetrationDef();
 
-Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+Penetration3 computePenetration3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                 const Pose3& X_AB,
                                  const PenetrationDef& def = defaultPenetrationDef());
 
 }  // namespace bullet_ext

@@ -120,7 +120,8 @@ struct WorldContactDef {
   // Mpr: one point per pair and no manifold. Two polyhedra (boxes, hulls, tessellated smooth
   // shapes) take computePenetration3 (penetration.h, MPR) on the shapes' polyhedra; a
   // polyhedron against a static plane takes its deepest vertex (depth: its distance below
-  // the plane, normal: the plane's, point: the vertex). The one point carries the pair, its
+  // the plane, normal: the plane's, point: the vertex; a face resting flat ties, and its
+  // first vertex takes the whole force: a torque bias). The one point carries the pair, its
   // dashpot sized for the whole m_eff. Pairs with a sphere, and planar pairs, keep Bullet's.
   PenetrationDetector penetrationDetector = PenetrationDetector::Bullet;
 
