@@ -131,44 +131,27 @@ struct Row {
 LegWork legWork(const Scene& sc, const Vec2& a, const Vec2& b, int grid, double legIndex,
                 const double* W0, std::vector<Row>* rows, double* maxMismatch,
                 bool useEvents = true) {
-  static const demos::GaussRule rule = demos::gaussLegendre(8);
   const Vec2 d = b - a;
   const std::vector<double> events = useEvents ? legEvents(sc, a, b) : std::vector<double>{};
   const std::vector<double> pts = demos::partition(grid, events);
   LegWork out;
   for (double e : events) out.events += (e > 0.0 && e < 1.0) ? 1 : 0;
   out.pieces = static_cast<int>(pts.size()) - 1;
-  const auto integrand = [&](double s, double* v) {
+  const auto rate = [&](double s, double* v) {
     const Forces f = forcesAt(sc, a + s * d);
     *maxMismatch = std::max(*maxMismatch, f.lawMismatch);
-    for (int k = 0; k < kLaws; ++k) {
-      v[k] = f.F[k].dot(d);
-      v[kLaws + k] = std::max(v[k], 0.0);
-    }
+    for (int k = 0; k < kLaws; ++k) v[k] = f.F[k].dot(d);
   };
-  double cum[kLaws];
-  for (int k = 0; k < kLaws; ++k) cum[k] = W0 ? W0[k] : 0.0;
   const auto addRow = [&](double s) {
     if (!rows) return;
     Row r;
     r.s = legIndex + s;
     r.p = a + s * d;
     r.f = forcesAt(sc, r.p);
-    for (int k = 0; k < kLaws; ++k) r.W[k] = cum[k] + out.W[k];
+    for (int k = 0; k < kLaws; ++k) r.W[k] = (W0 ? W0[k] : 0.0) + out.W[k];
     rows->push_back(r);
   };
-  addRow(0.0);
-  for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    double sums[2 * kLaws] = {0, 0, 0, 0, 0, 0};
-    demos::integrate<2 * kLaws>(rule, pts[i], pts[i + 1], integrand, sums);
-    for (int k = 0; k < kLaws; ++k) {
-      out.W[k] += sums[k];
-      out.Wplus[k] += sums[kLaws + k];
-    }
-    // Chart rows on the grid only (events fall between grid points).
-    const double g = pts[i + 1] * grid;
-    if (std::abs(g - std::round(g)) < 1e-9) addRow(pts[i + 1]);
-  }
+  demos::legWorkSums<kLaws>(pts, grid, rate, out.W, out.Wplus, addRow);
   return out;
 }
 

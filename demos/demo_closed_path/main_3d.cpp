@@ -185,18 +185,16 @@ void integrand(const Scene& sc, const Leg& leg, const Wrenches& w, double* v) {
 // eventSamples = 0: the grid alone, without the events (to show what they are for).
 LegWork legWork(const Scene& sc, const Leg& leg, const Vec3& base, int grid, int eventSamples,
                 double legIndex, const double* W0, std::vector<Row>* rows, double* maxMismatch) {
-  static const demos::GaussRule rule = demos::gaussLegendre(8);
   const std::vector<double> events =
       eventSamples > 0 ? legEvents(sc, leg, base, eventSamples) : std::vector<double>{};
   const std::vector<double> pts = demos::partition(grid, events);
   LegWork out;
   out.events = static_cast<int>(events.size());
   out.pieces = static_cast<int>(pts.size()) - 1;
-  const auto g = [&](double s, double* v) {
+  const auto rate = [&](double s, double* v) {
     const Wrenches w = wrenchesAt(sc, sc.X_WB(leg.x(s), leg.theta(s), base));
     *maxMismatch = std::max(*maxMismatch, w.lawMismatch);
     integrand(sc, leg, w, v);
-    for (int i = 0; i < kLaws; ++i) v[kLaws + i] = std::max(v[i], 0.0);
   };
   const auto addRow = [&](double s) {
     if (!rows) return;
@@ -209,17 +207,7 @@ LegWork legWork(const Scene& sc, const Leg& leg, const Vec3& base, int grid, int
     for (int i = 0; i < kLaws; ++i) r.W[i] = (W0 ? W0[i] : 0.0) + out.W[i];
     rows->push_back(r);
   };
-  addRow(0.0);
-  for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    double sums[2 * kLaws] = {0, 0, 0, 0, 0, 0};
-    demos::integrate<2 * kLaws>(rule, pts[i], pts[i + 1], g, sums);
-    for (int k = 0; k < kLaws; ++k) {
-      out.W[k] += sums[k];
-      out.Wplus[k] += sums[kLaws + k];
-    }
-    const double gi = pts[i + 1] * grid;
-    if (std::abs(gi - std::round(gi)) < 1e-9) addRow(pts[i + 1]);
-  }
+  demos::legWorkSums<kLaws>(pts, grid, rate, out.W, out.Wplus, addRow);
   return out;
 }
 

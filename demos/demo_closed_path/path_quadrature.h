@@ -103,4 +103,30 @@ void integrate(const GaussRule& rule, double a, double b,
   }
 }
 
+// The work of N force laws along one leg s ∈ [0, 1], piece by piece over the partition pts
+// (8-point Gauss-Legendre on each piece): rate(s, v) fills v[0..N) with each law's work per
+// unit s. W[k] accumulates the work, Wplus[k] its positive part. onGrid(s) is called at s = 0
+// and after each piece that ends on the grid k / grid (events fall between grid points), with
+// W holding the work up to s.
+template <int N>
+void legWorkSums(const std::vector<double>& pts, int grid, const std::function<void(double s, double* v)>& rate,
+                 double* W, double* Wplus, const std::function<void(double s)>& onGrid) {
+  static const GaussRule rule = gaussLegendre(8);
+  const auto both = [&](double s, double* v) {
+    rate(s, v);
+    for (int k = 0; k < N; ++k) v[N + k] = std::max(v[k], 0.0);
+  };
+  onGrid(0.0);
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    double sums[2 * N] = {};
+    integrate<2 * N>(rule, pts[i], pts[i + 1], both, sums);
+    for (int k = 0; k < N; ++k) {
+      W[k] += sums[k];
+      Wplus[k] += sums[N + k];
+    }
+    const double g = pts[i + 1] * grid;
+    if (std::abs(g - std::round(g)) < 1e-9) onGrid(pts[i + 1]);
+  }
+}
+
 }  // namespace demos
