@@ -617,3 +617,28 @@ TEST(Overlap3DLarge, SmallBodyDeepInsideOrJustOutsideALargeOne) {
 
 }  // namespace
 }  // namespace bullet_ext
+
+namespace bullet_ext {
+namespace {
+
+// The small bodies' path restricts each body's clipping to the planes of the other's faces
+// near it. Fuzz against the unculled reference: random hull pairs (6 to 30 points) moved
+// away through first touch in fine steps, both orders. The reference decides correctness.
+TEST(Overlap3DSmall, RandomPairsThroughFirstTouchMatchTheReference) {
+  std::mt19937 rng(68);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int nA = 6 + trial % 5 * 6, nB = 30 - trial % 5 * 6;
+    const ConvexPolyhedron A = randomHull(rng, nA, Vec3(1.0, 0.7, 0.5));
+    const ConvexPolyhedron B = randomHull(rng, nB, Vec3(0.6, 0.9, 0.4));
+    ASSERT_LE(std::max(A.numFaces(), B.numFaces()), 64);
+    const Pose3 X0 = overlappingPose(rng, A, B, 0.05, 0.1);
+    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
+    for (int step = 0; step < 24; ++step) {
+      const Pose3 X(X0.R, X0.p + 0.02 * step * u);
+      expectMatchesReference(A, B, X, "trial " + std::to_string(trial) + " step " + std::to_string(step));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace bullet_ext

@@ -5,6 +5,10 @@
 #include <cstdint>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "inside_rules.h"
 
 namespace bullet_ext {
@@ -431,58 +435,132 @@ struct SmallFrames {
   RawPlane pB[kSmallFaces];       // B's planes in A
   uint64_t outA[kSmallVertices];  // A's vertices outside B's planes (rule A)
   uint64_t outB[kSmallVertices];  // B's vertices outside A's planes (rule B)
+  uint64_t facesA, facesB;        // the faces whose planes the other body crosses
+  uint64_t nearB;                 // B's faces that can meet A (with a margin)
   Vec3 bufA[2 * kSmallFaces + 1], bufB[2 * kSmallFaces + 1];
 };
 
-// Step 3: the face planes of both bodies as separating axes, filling the outside masks.
-bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                          double tol, SmallFrames& fr) {
-  const int nvA = A.numVertices(), nvB = B.numVertices();
-  for (int j = 0; j < nvB; ++j) {
-    fr.vB[j] = X_AB * B.vertices[j];
-    fr.outB[j] = 0;
+// Bits 0 .. n-1 set (n ≤ 64).
+uint64_t lowBits(int n) { return n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1; }
+
+// One body's planes (in A), column-wise for the masks below; padded to an even count with
+// planes that every point lies strictly inside, so that the pad never sets a bit.
+struct PlaneColumns {
+  alignas(16) double nx[kSmallFaces], ny[kSmallFaces], nz[kSmallFaces], d[kSmallFaces];
+  int padded = 0;
+  void set(int k, const Vec3& n, double offset) {
+    nx[k] = n.x();
+    ny[k] = n.y();
+    nz[k] = n.z();
+    d[k] = offset;
   }
-  for (int i = 0; i < nvA; ++i) fr.outA[i] = 0;
-  for (int k = 0; k < B.numFaces(); ++k) {
+  void pad(int count) {
+    padded = count + (count & 1);
+    if (padded != count) set(count, Vec3::Zero(), 1e300);
+  }
+};
+
+// For the point v and plane k's signed distance s_k: bit k of m.atLeast when s_k ≥ lo, of
+// m.above when s_k > hi, of m.aboveLoose when s_k > loose. The distance is
+// (nx x + ny y) + nz z - d, the order of RawPlane's and Plane3's signedDistance, so the bits
+// agree with the clipping's own tests.
+struct PlaneBits {
+  uint64_t atLeast = 0, above = 0, aboveLoose = 0;
+};
+
+PlaneBits planeMasks(const PlaneColumns& P, const Vec3& v, double lo, double hi, double loose) {
+  PlaneBits m;
+#if defined(__SSE2__)
+  const __m128d x = _mm_set1_pd(v.x()), y = _mm_set1_pd(v.y()), z = _mm_set1_pd(v.z());
+  const __m128d vlo = _mm_set1_pd(lo), vhi = _mm_set1_pd(hi), vloose = _mm_set1_pd(loose);
+  for (int k = 0; k < P.padded; k += 2) {
+    const __m128d xy = _mm_add_pd(_mm_mul_pd(_mm_load_pd(P.nx + k), x),
+                                  _mm_mul_pd(_mm_load_pd(P.ny + k), y));
+    const __m128d dist =
+        _mm_sub_pd(_mm_add_pd(xy, _mm_mul_pd(_mm_load_pd(P.nz + k), z)), _mm_load_pd(P.d + k));
+    m.atLeast |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpge_pd(dist, vlo))) << k;
+    m.above |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vhi))) << k;
+    m.aboveLoose |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vloose))) << k;
+  }
+#else
+  for (int k = 0; k < P.padded; ++k) {
+    const double dist = P.nx[k] * v.x() + P.ny[k] * v.y() + P.nz[k] * v.z() - P.d[k];
+    m.atLeast |= uint64_t{dist >= lo} << k;
+    m.above |= uint64_t{dist > hi} << k;
+    m.aboveLoose |= uint64_t{dist > loose} << k;
+  }
+#endif
+  return m;
+}
+
+// Step 3: the face planes of both bodies as separating axes, filling the outside masks. One
+// vertex at a time against all planes of the other body at once. A plane with the other body
+// wholly on or outside it separates. A face whose plane no vertex of the other body crosses
+// cannot meet that body (it lies in the plane, and the body strictly inside it), so only the
+// faces in the masks' union are clipped: fr.facesA and fr.facesB. fr.nearB holds, with the
+// margin `pad`, every face of B that can meet A: A crosses its plane by more than -pad and no
+// plane of A has the whole face more than pad outside.
+bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                          double tol, double pad, SmallFrames& fr) {
+  const int nvA = A.numVertices(), nvB = B.numVertices();
+  const int nfA = A.numFaces(), nfB = B.numFaces();
+  PlaneColumns colA, colB;
+  for (int i = 0; i < nfA; ++i) colA.set(i, A.planes[i].n, A.planes[i].d);
+  colA.pad(nfA);
+  for (int k = 0; k < nfB; ++k) {
     fr.pB[k].n = X_AB.R * B.planes[k].n;
     fr.pB[k].d = B.planes[k].d + fr.pB[k].n.dot(X_AB.p);
+    colB.set(k, fr.pB[k].n, fr.pB[k].d);
   }
-  // A's planes against B's vertices: B wholly on or outside one of them separates.
-  for (int i = 0; i < A.numFaces(); ++i) {
-    const Plane3& pl = A.planes[i];
-    const uint64_t bit = uint64_t{1} << i;
-    bool allOut = true;
-    for (int j = 0; j < nvB; ++j) {
-      if (pl.signedDistance(fr.vB[j]) >= -tol) {
-        fr.outB[j] |= bit;
-      } else {
-        allOut = false;
-      }
-    }
-    if (allOut) return true;
+  colB.pad(nfB);
+  // B's vertices against A's planes: bit i when not strictly inside plane i (rule B).
+  uint64_t allB = lowBits(nfA), anyB = 0;
+  uint64_t farB[kSmallVertices];  // bit i when more than pad outside plane i
+  for (int j = 0; j < nvB; ++j) {
+    const Vec3 v = X_AB * B.vertices[j];
+    fr.vB[j] = v;
+    const PlaneBits m = planeMasks(colA, v, -tol, pad, pad);
+    fr.outB[j] = m.atLeast;
+    farB[j] = m.above;
+    allB &= m.atLeast;
+    anyB |= m.atLeast;
   }
-  // B's planes against A's vertices.
-  for (int k = 0; k < B.numFaces(); ++k) {
-    const RawPlane& pl = fr.pB[k];
-    const uint64_t bit = uint64_t{1} << k;
-    bool allOut = true;
-    for (int i = 0; i < nvA; ++i) {
-      const double d = pl.signedDistance(A.vertices[i]);
-      if (d > tol) fr.outA[i] |= bit;
-      if (d < -tol) allOut = false;
-    }
-    if (allOut) return true;
+  if (allB) return true;
+  // A's vertices against B's planes: bit k when outside plane k (rule A); separation asks
+  // for every vertex on or outside.
+  uint64_t allA = lowBits(nfB), anyA = 0, looseA = 0;
+  for (int i = 0; i < nvA; ++i) {
+    const PlaneBits m = planeMasks(colB, A.vertices[i], -tol, tol, -pad);
+    fr.outA[i] = m.above;
+    allA &= m.atLeast;
+    anyA |= m.above;
+    looseA |= m.aboveLoose;
+  }
+  if (allA) return true;
+  fr.facesA = anyB;
+  fr.facesB = anyA;
+  fr.nearB = 0;
+  for (uint64_t faces = looseA; faces; faces &= faces - 1) {
+    const int k = __builtin_ctzll(faces);
+    const int* idx = B.face(k);
+    uint64_t all = ~uint64_t{0};
+    for (int i = 0; i < B.faceSize(k); ++i) all &= farB[idx[i]];
+    if (!all) fr.nearB |= uint64_t{1} << k;
   }
   return false;
 }
 
-// Step 4: clip every face of P (vertices already in A's frame) by the planes of the other body
-// that its vertices lie outside of, and integrate what survives.
+// Step 4: clip the faces of P in `faces` (vertices already in A's frame) by the planes in
+// `planes` of the other body that their vertices lie outside of, and integrate what survives.
+// Returns the faces that kept a polygon.
 template <class FacePlane, class ClipPlane, class Inside>
-void smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, const FacePlane* facePlanes,
-                    const uint64_t* outside, const ClipPlane* clipPlanes, Inside inside,
-                    SmallFrames& fr, Integrator& integ, SideSums& side, bool volume) {
-  for (int f = 0; f < P.numFaces(); ++f) {
+uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t faces,
+                        const FacePlane* facePlanes, const uint64_t* outside, uint64_t planes,
+                        const ClipPlane* clipPlanes, Inside inside, SmallFrames& fr,
+                        Integrator& integ, SideSums& side, bool volume) {
+  uint64_t kept = 0;
+  for (; faces; faces &= faces - 1) {
+    const int f = __builtin_ctzll(faces);
     const int* idx = P.face(f);
     const int nv = P.faceSize(f);
     // Which planes cut this face; a plane with every vertex outside removes it whole.
@@ -492,6 +570,7 @@ void smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, const FacePlan
       all &= outside[idx[i]];
     }
     if (all) continue;
+    any &= planes;
     Vec3* cur = fr.bufA;
     Vec3* next = fr.bufB;
     for (int i = 0; i < nv; ++i) cur[i] = verts[idx[i]];
@@ -502,24 +581,53 @@ void smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, const FacePlan
       n = clipByPlane(cur, n, next, 2 * kSmallFaces + 1, clipPlanes[k], inside);
       std::swap(cur, next);
     }
-    if (n >= 3) integ.add(cur, n, facePlanes[f].n, side, volume);
+    if (n >= 3) {
+      integ.add(cur, n, facePlanes[f].n, side, volume);
+      kept |= uint64_t{1} << f;
+    }
   }
+  return kept;
 }
 
-// Steps 3-4 for two small bodies.
+// Steps 3-5 for two small bodies. When A and B meet (O has an interior point z), only the planes
+// of faces that meet the other body cut it: a point y of A outside B is cut off by the plane of
+// a face of B that meets A, since the segment from z to y leaves B through one. So with the
+// volume A's faces are clipped by the planes of fr.nearB (a superset, with a margin), and B's
+// faces by the planes of A's faces that kept a polygon (rule A keeps every face meeting B;
+// extra planes of A never cut B ∩ A). No face of A kept while B crosses A's planes means O
+// has no interior. Step 5, the witness: the centroid of O strictly inside both bodies proves
+// that they meet, hence that the restricted sums are exact; failing that (bodies apart with no
+// separating face plane, or an O thinner than the tolerance), every face is clipped by every
+// plane its vertices lie outside of.
 Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                       const OverlapQuery3& query, double tol) {
   Overlap3 out;
   SmallFrames fr;
-  if (smallSeparatedOrFill(A, B, X_AB, tol, fr)) return out;
+  const double pad = kCullPad * std::max(A.size, B.size);
+  if (smallSeparatedOrFill(A, B, X_AB, tol, pad, fr)) return out;
+  constexpr uint64_t kEvery = ~uint64_t{0};
   Integrator integ;
   SideSums sideA, sideB;
-  if (query.volume) {
-    smallClipFaces(A.vertices.data(), A, A.planes.data(), fr.outA, fr.pB, InsideA{tol}, fr, integ,
-                   sideA, true);
+  if (!query.volume) {
+    smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, kEvery, A.planes.data(), InsideB{tol}, fr,
+                   integ, sideB, false);
+    return finishOverlap(A, B, query, integ, sideA, sideB);
   }
-  smallClipFaces(fr.vB, B, fr.pB, fr.outB, A.planes.data(), InsideB{tol}, fr, integ, sideB,
-                 query.volume);
+  const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
+                                        fr.nearB, fr.pB, InsideA{tol}, fr, integ, sideA, true);
+  if (keptA == 0 && fr.facesA != 0) return out;
+  smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, keptA, A.planes.data(), InsideB{tol}, fr,
+                 integ, sideB, true);
+  if (!(integ.V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
+  const Vec3 c = integ.ref + integ.firstMoment / integ.V;
+  if (!(strictlyInside(A, c, tol) && strictlyInside(B, X_AB.inverse() * c, tol))) {
+    integ = Integrator{};
+    sideA = sideB = SideSums{};
+    smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA, kEvery, fr.pB,
+                   InsideA{tol}, fr, integ, sideA, true);
+    smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, kEvery, A.planes.data(), InsideB{tol}, fr,
+                   integ, sideB, true);
+  }
   return finishOverlap(A, B, query, integ, sideA, sideB);
 }
 
@@ -550,14 +658,17 @@ uint32_t boxOutsideMask(const Vec3& v, const Vec3& h, Inside inside) {
   return m;
 }
 
-// Clip the faces of box P (vertices v, in the other box Q's frame, with outside masks `out`
-// against Q's faces) by Q's planes and integrate them; R_QP turns P's face normals into Q.
+// Clip the faces of box P in `faces` (vertices v, in the other box Q's frame, with outside
+// masks `out` against Q's faces) by Q's planes and integrate them; R_QP turns P's face normals
+// into Q.
 template <class Inside>
-void boxClipFaces(const ConvexPolyhedron& P, const Vec3* v, const uint32_t* out, const Mat3& R_QP,
-                  const Vec3& hQ, Inside inside, Integrator& integ, SideSums& side, bool volume) {
+void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, const uint32_t* out,
+                  const Mat3& R_QP, const Vec3& hQ, Inside inside, Integrator& integ,
+                  SideSums& side, bool volume) {
   constexpr int kCap = 4 + 6 + 1;  // a quad gains at most one vertex per plane
   Vec3 bufA[kCap], bufB[kCap];
-  for (int f = 0; f < 6; ++f) {
+  for (; faces; faces &= faces - 1) {
+    const int f = __builtin_ctz(faces);
     const int* idx = P.face(f);
     uint32_t any = 0, all = 0x3f;
     for (int i = 0; i < 4; ++i) {
@@ -592,7 +703,7 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   // Each box's vertices in the other's frame, and which of the other's planes they lie outside.
   Vec3 vB[8], vA[8];
   uint32_t outB[8], outA[8];
-  uint32_t allB = 0x3f, allA = 0x3f;
+  uint32_t allB = 0x3f, allA = 0x3f, anyB = 0, anyA = 0;
   // Vertex i is the centre ± the half axes by the bits of i (makeBox's order).
   const Vec3 uB[3] = {R.col(0) * hB.x(), R.col(1) * hB.y(), R.col(2) * hB.z()};
   const Vec3 uA[3] = {Rt.col(0) * hA.x(), Rt.col(1) * hA.y(), Rt.col(2) * hA.z()};
@@ -605,12 +716,15 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
     outA[i] = boxOutsideMask(vA[i], hB, InsideA{tol});
     allB &= outB[i];
     allA &= outA[i];
+    anyB |= outB[i];
+    anyA |= outA[i];
   }
-  // One plane with the other box wholly outside: apart or touching.
+  // One plane with the other box wholly outside: apart or touching. Only the faces whose
+  // planes the other box crosses can meet it (as for small bodies).
   if (allB || allA) return {};
   Integrator integ;
   SideSums sideA, sideB;
-  boxClipFaces(B, vB, outB, R, hA, InsideB{tol}, integ, sideB, query.volume);
+  boxClipFaces(B, anyA, vB, outB, R, hA, InsideB{tol}, integ, sideB, query.volume);
   if (query.volume) {
     // A's side in B, about the same reference point.
     Integrator integB;
@@ -619,7 +733,7 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
       integB.haveRef = true;
       integB.ref = Rt * integ.ref + p_BAo;
     }
-    boxClipFaces(A, vA, outA, Rt, hB, InsideA{tol}, integB, sideA_B, true);
+    boxClipFaces(A, anyB, vA, outA, Rt, hB, InsideA{tol}, integB, sideA_B, true);
     if (!integ.haveRef && integB.haveRef) {
       integ.haveRef = true;
       integ.ref = X_AB * integB.ref;
