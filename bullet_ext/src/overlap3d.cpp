@@ -8,6 +8,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define BULLET_EXT_X86_DISPATCH 1
+#endif
 
 #include "inside_rules.h"
 
@@ -441,12 +445,17 @@ struct SmallFrames {
 };
 
 // Bits 0 .. n-1 set (n ≤ 64).
-uint64_t lowBits(int n) { return n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1; }
+uint64_t lowBits(int n) {
+  return n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1;
+}
 
-// One body's planes (in A), column-wise for the masks below; padded to an even count with
+// One body's planes (in A), column-wise for the masks below; padded to a multiple of four with
 // planes that every point lies strictly inside, so that the pad never sets a bit.
 struct PlaneColumns {
-  alignas(16) double nx[kSmallFaces], ny[kSmallFaces], nz[kSmallFaces], d[kSmallFaces];
+  alignas(32) double nx[kSmallFaces];
+  alignas(32) double ny[kSmallFaces];
+  alignas(32) double nz[kSmallFaces];
+  alignas(32) double d[kSmallFaces];
   int padded = 0;
   void set(int k, const Vec3& n, double offset) {
     nx[k] = n.x();
@@ -455,42 +464,84 @@ struct PlaneColumns {
     d[k] = offset;
   }
   void pad(int count) {
-    padded = count + (count & 1);
-    if (padded != count) set(count, Vec3::Zero(), 1e300);
+    padded = (count + 3) & ~3;
+    for (int k = count; k < padded; ++k) set(k, Vec3::Zero(), 1e300);
   }
 };
 
-// For the point v and plane k's signed distance s_k: bit k of m.atLeast when s_k ≥ lo, of
-// m.above when s_k > hi, of m.aboveLoose when s_k > loose. The distance is
-// (nx x + ny y) + nz z - d, the order of RawPlane's and Plane3's signedDistance, so the bits
-// agree with the clipping's own tests.
+// For each point v and plane k's signed distance s_k: bit k of atLeast when s_k ≥ lo, of
+// above when s_k > hi, of aboveLoose when s_k > loose. The distance is (nx x + ny y) + nz z - d,
+// the order of RawPlane's and Plane3's signedDistance, so the
+// bits agree with the clipping's own tests. Four planes at a time with AVX2 where the processor
+// has it (chosen once, at run time), else two with SSE2, else one.
 struct PlaneBits {
-  uint64_t atLeast = 0, above = 0, aboveLoose = 0;
+  uint64_t atLeast, above, aboveLoose;
 };
 
-PlaneBits planeMasks(const PlaneColumns& P, const Vec3& v, double lo, double hi, double loose) {
-  PlaneBits m;
+void planeMasksPortable(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi,
+                        double loose, PlaneBits* out) {
+  for (int j = 0; j < count; ++j) {
+    PlaneBits m{0, 0, 0};
 #if defined(__SSE2__)
-  const __m128d x = _mm_set1_pd(v.x()), y = _mm_set1_pd(v.y()), z = _mm_set1_pd(v.z());
-  const __m128d vlo = _mm_set1_pd(lo), vhi = _mm_set1_pd(hi), vloose = _mm_set1_pd(loose);
-  for (int k = 0; k < P.padded; k += 2) {
-    const __m128d xy = _mm_add_pd(_mm_mul_pd(_mm_load_pd(P.nx + k), x),
-                                  _mm_mul_pd(_mm_load_pd(P.ny + k), y));
-    const __m128d dist =
-        _mm_sub_pd(_mm_add_pd(xy, _mm_mul_pd(_mm_load_pd(P.nz + k), z)), _mm_load_pd(P.d + k));
-    m.atLeast |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpge_pd(dist, vlo))) << k;
-    m.above |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vhi))) << k;
-    m.aboveLoose |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vloose))) << k;
-  }
+    const __m128d x = _mm_set1_pd(v[j].x()), y = _mm_set1_pd(v[j].y()), z = _mm_set1_pd(v[j].z());
+    const __m128d vlo = _mm_set1_pd(lo), vhi = _mm_set1_pd(hi), vloose = _mm_set1_pd(loose);
+    for (int k = 0; k < P.padded; k += 2) {
+      const __m128d xy =
+          _mm_add_pd(_mm_mul_pd(_mm_load_pd(P.nx + k), x), _mm_mul_pd(_mm_load_pd(P.ny + k), y));
+      const __m128d dist =
+          _mm_sub_pd(_mm_add_pd(xy, _mm_mul_pd(_mm_load_pd(P.nz + k), z)), _mm_load_pd(P.d + k));
+      m.atLeast |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpge_pd(dist, vlo))) << k;
+      m.above |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vhi))) << k;
+      m.aboveLoose |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vloose))) << k;
+    }
 #else
-  for (int k = 0; k < P.padded; ++k) {
-    const double dist = P.nx[k] * v.x() + P.ny[k] * v.y() + P.nz[k] * v.z() - P.d[k];
-    m.atLeast |= uint64_t{dist >= lo} << k;
-    m.above |= uint64_t{dist > hi} << k;
-    m.aboveLoose |= uint64_t{dist > loose} << k;
-  }
+    for (int k = 0; k < P.padded; ++k) {
+      const double dist = P.nx[k] * v[j].x() + P.ny[k] * v[j].y() + P.nz[k] * v[j].z() - P.d[k];
+      m.atLeast |= uint64_t{dist >= lo} << k;
+      m.above |= uint64_t{dist > hi} << k;
+      m.aboveLoose |= uint64_t{dist > loose} << k;
+    }
 #endif
-  return m;
+    out[j] = m;
+  }
+}
+
+#if defined(BULLET_EXT_X86_DISPATCH)
+__attribute__((target("avx2"))) void planeMasksAvx2(const PlaneColumns& P, const Vec3* v, int count,
+                                                    double lo, double hi, double loose,
+                                                    PlaneBits* out) {
+  const __m256d vlo = _mm256_set1_pd(lo), vhi = _mm256_set1_pd(hi), vloose = _mm256_set1_pd(loose);
+  for (int j = 0; j < count; ++j) {
+    PlaneBits m{0, 0, 0};
+    const __m256d x = _mm256_set1_pd(v[j].x()), y = _mm256_set1_pd(v[j].y()),
+                  z = _mm256_set1_pd(v[j].z());
+    for (int k = 0; k < P.padded; k += 4) {
+      const __m256d xy = _mm256_add_pd(_mm256_mul_pd(_mm256_load_pd(P.nx + k), x),
+                                       _mm256_mul_pd(_mm256_load_pd(P.ny + k), y));
+      const __m256d dist = _mm256_sub_pd(
+          _mm256_add_pd(xy, _mm256_mul_pd(_mm256_load_pd(P.nz + k), z)), _mm256_load_pd(P.d + k));
+      m.atLeast |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(dist, vlo, _CMP_GE_OQ)))
+                   << k;
+      m.above |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(dist, vhi, _CMP_GT_OQ)))
+                 << k;
+      m.aboveLoose |=
+          static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(dist, vloose, _CMP_GT_OQ))) << k;
+    }
+    out[j] = m;
+  }
+}
+#endif
+
+void planeMasks(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi, double loose,
+                PlaneBits* out) {
+#if defined(BULLET_EXT_X86_DISPATCH)
+  static const bool avx2 = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  if (avx2) return planeMasksAvx2(P, v, count, lo, hi, loose, out);
+#endif
+  planeMasksPortable(P, v, count, lo, hi, loose, out);
 }
 
 // Step 3: the face planes of both bodies as separating axes, filling the outside masks. One
@@ -516,10 +567,11 @@ bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, 
   // B's vertices against A's planes: bit i when not strictly inside plane i (rule B).
   uint64_t allB = lowBits(nfA), anyB = 0;
   uint64_t farB[kSmallVertices];  // bit i when more than pad outside plane i
+  PlaneBits bits[kSmallVertices];
+  for (int j = 0; j < nvB; ++j) fr.vB[j] = X_AB * B.vertices[j];
+  planeMasks(colA, fr.vB, nvB, -tol, pad, pad, bits);
   for (int j = 0; j < nvB; ++j) {
-    const Vec3 v = X_AB * B.vertices[j];
-    fr.vB[j] = v;
-    const PlaneBits m = planeMasks(colA, v, -tol, pad, pad);
+    const PlaneBits& m = bits[j];
     fr.outB[j] = m.atLeast;
     farB[j] = m.above;
     allB &= m.atLeast;
@@ -529,8 +581,9 @@ bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, 
   // A's vertices against B's planes: bit k when outside plane k (rule A); separation asks
   // for every vertex on or outside.
   uint64_t allA = lowBits(nfB), anyA = 0, looseA = 0;
+  planeMasks(colB, A.vertices.data(), nvA, -tol, tol, -pad, bits);
   for (int i = 0; i < nvA; ++i) {
-    const PlaneBits m = planeMasks(colB, A.vertices[i], -tol, tol, -pad);
+    const PlaneBits& m = bits[i];
     fr.outA[i] = m.above;
     allA &= m.atLeast;
     anyA |= m.above;
