@@ -7,6 +7,11 @@
 //   BM_Sphere/sphere_box         computeContactSpherePolyhedron, exact sphere ∩ box
 //   BM_Overlap3D/box_box_ref     computeContact3 on two boxes of the same size as the sphere
 //   BM_Tessellated/cylinder_crossed_n<N>  computeContact3 on two crossed N-sided cylinders
+//   BM_Tessellated/cylinder_crossed_patch  the same pair as refined patches about the contact,
+//                                (docs/tessellation.md's cylinder-crossed-patch row at 1 % force
+//                                error: R 0.1, half lengths 0.15 and 0.12, depth 0.01 R, coarse
+//                                0.02, patch 4e-4 over 3a/R; each patch off the contact by up
+//                                to a/R), one refined pair per pose
 //
 // Poses: 256 per benchmark from a fixed seed, A at a random world pose, B at a random
 // direction with a penetration of 1 % / 10 % of the size along it (bisected on first touch).
@@ -184,11 +189,51 @@ void BM_CylindersCrossed(benchmark::State& st) {
   st.counters["faces"] = cyl.numFaces();
 }
 
+void BM_CylindersCrossedPatch(benchmark::State& st) {
+  const ContactDef def = fullDef();
+  const double R = 0.1, h = 0.15, d = 0.01 * R, D = 2 * R - d;
+  const double aR = std::sqrt(R * d) / R;
+  TessellationDef coarse = defaultTessellationDef();
+  coarse.tolerance = 0.02;
+  RefinementDef patch = defaultRefinementDef();
+  patch.tolerance = 4e-4;
+  patch.halfAngle = 3 * aR;
+  const Mat3 toX = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()).toRotationMatrix();
+  const Mat3 toY = Eigen::AngleAxisd(-M_PI / 2, Vec3::UnitX()).toRotationMatrix();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> spin(0, 2 * M_PI), off(-1, 1), u(-10.0, 10.0);
+  std::vector<ConvexPolyhedron> As, Bs;
+  Poses ps;
+  while (ps.X_WA.size() < kPoses) {
+    // Crossed axes (A along x, B along y), B above A by D, random spins about the axes.
+    const Pose3 X_CA(toX * Eigen::AngleAxisd(spin(rng), Vec3::UnitZ()).toRotationMatrix(), Vec3::Zero());
+    const Pose3 X_CB(toY * Eigen::AngleAxisd(spin(rng), Vec3::UnitZ()).toRotationMatrix(), Vec3(0, 0, D));
+    patch.direction = Eigen::AngleAxisd(off(rng) * aR, Vec3::UnitZ()).toRotationMatrix() *
+                      (X_CA.R.transpose() * Vec3::UnitZ());
+    As.push_back(tessellateRefined(cylinderShape(R, h), coarse, patch).polyhedron);
+    patch.direction = Eigen::AngleAxisd(off(rng) * aR, Vec3::UnitZ()).toRotationMatrix() *
+                      (X_CB.R.transpose() * -Vec3::UnitZ());
+    Bs.push_back(tessellateRefined(cylinderShape(R, 0.8 * h), coarse, patch).polyhedron);
+    // The pair at a random world pose.
+    const Pose3 X_WC(randomRotation(rng), Vec3(u(rng), u(rng), u(rng)));
+    ps.X_WA.push_back(X_WC * X_CA);
+    ps.X_WB.push_back(X_WC * X_CB);
+  }
+  std::size_t i = 0;
+  for (auto _ : st) {
+    const Contact3 c = computeContact3(As[i], ps.X_WA[i], Bs[i], ps.X_WB[i], def);
+    benchmark::DoNotOptimize(c);
+    i = (i + 1) & (kPoses - 1);
+  }
+  st.counters["faces"] = As[0].numFaces();
+}
+
 BENCHMARK(BM_SphereSphere)->Name("BM_Sphere/sphere_sphere")->Arg(10)->Arg(1);
 BENCHMARK(BM_BulletSphereSphere)->Name("BM_BulletSphereSphere")->Arg(10)->Arg(1);
 BENCHMARK(BM_SphereBox)->Name("BM_Sphere/sphere_box")->Arg(10)->Arg(1);
 BENCHMARK(BM_BoxBoxRef)->Name("BM_Overlap3D/box_box_ref")->Arg(10)->Arg(1);
 BENCHMARK(BM_CylindersCrossed)->Name("BM_Tessellated/cylinder_crossed")->Arg(24)->Arg(48)->Arg(96);
+BENCHMARK(BM_CylindersCrossedPatch)->Name("BM_Tessellated/cylinder_crossed_patch");
 
 }  // namespace
 
