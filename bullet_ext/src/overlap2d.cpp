@@ -1,10 +1,10 @@
 // The 2D overlap kernel: clip each polygon's edges by the other's half-planes and integrate.
 #include <bullet_ext/overlap2d.h>
 
-#include "inside_rules.h"
-
 #include <algorithm>
 #include <cstdint>
+
+#include "inside_rules.h"
 
 namespace bullet_ext {
 namespace {
@@ -18,6 +18,10 @@ struct EdgeMask {
     for (uint64_t& x : w) x = 0;
   }
   void set(int i) { w[i >> 6] |= uint64_t{1} << (i & 63); }
+  bool test(int i) const { return (w[i >> 6] >> (i & 63)) & 1; }
+  void merge(const EdgeMask& o) {
+    for (int k = 0; k < W; ++k) w[k] |= o.w[k];
+  }
 };
 
 struct Line {
@@ -61,14 +65,15 @@ struct Integrator {
   }
 };
 
-// Clip each edge of P (vertices in A's frame) by the lines of the other polygon that its
-// endpoints lie outside of. A surviving edge whose start was cut is where a chain of ∂O on
-// this side begins; one whose end was cut is where it ends.
+// Clip the edges of P listed in `edges` (vertices in A's frame) by the lines of the other
+// polygon that their endpoints lie outside of. A surviving edge whose start was cut is where a
+// chain of ∂O on this side begins; one whose end was cut is where it ends.
 template <int W, class Inside>
-void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>* outside,
-               const Line* lines, Inside inside, Integrator& integ, SideSums& side, bool withArea,
-               int* chains, Vec2* entry, Vec2* exit) {
+void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>& edges,
+               const EdgeMask<W>* outside, const Line* lines, Inside inside, Integrator& integ,
+               SideSums& side, bool withArea, int* chains, Vec2* entry, Vec2* exit) {
   for (int i = 0; i < nv; ++i) {
+    if (!edges.test(i)) continue;
     const int j = (i + 1 == nv) ? 0 : i + 1;
     const Vec2& a = verts[i];
     const Vec2& b = verts[j];
@@ -120,6 +125,7 @@ struct Frames {
   Line lA[N];
   EdgeMask<W> outA[N];
   EdgeMask<W> outB[N];
+  EdgeMask<W> edgesA, edgesB;  // the edges whose lines the other polygon crosses
 };
 
 template <int W, int N>
@@ -141,24 +147,31 @@ bool separatedOrFill(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2
   }
   for (int i = 0; i < nA; ++i) {
     bool allOut = true;
+    // Branch-free: which side a vertex is on does not predict well.
+    const uint64_t bit = uint64_t{1} << (i & 63);
     for (int j = 0; j < nB; ++j) {
-      if (fr.lA[i].signedDistance(fr.vB[j]) >= -tol) {
-        fr.outB[j].set(i);
-      } else {
-        allOut = false;
-      }
+      const bool out = fr.lA[i].signedDistance(fr.vB[j]) >= -tol;
+      fr.outB[j].w[i >> 6] |= out ? bit : 0;
+      allOut = allOut && out;
     }
     if (allOut) return true;
   }
   for (int k = 0; k < nB; ++k) {
     bool allOut = true;
+    const uint64_t bit = uint64_t{1} << (k & 63);
     for (int i = 0; i < nA; ++i) {
       const double d = fr.lB[k].signedDistance(A.vertices[i]);
-      if (d > tol) fr.outA[i].set(k);
-      if (d < -tol) allOut = false;
+      fr.outA[i].w[k >> 6] |= d > tol ? bit : 0;
+      allOut = allOut && !(d < -tol);
     }
     if (allOut) return true;
   }
+  // An edge whose line no vertex of the other polygon crosses cannot meet it (it lies on the
+  // line, the other polygon strictly inside): only the edges in the masks' union are clipped.
+  fr.edgesA.clear();
+  fr.edgesB.clear();
+  for (int j = 0; j < nB; ++j) fr.edgesA.merge(fr.outB[j]);
+  for (int i = 0; i < nA; ++i) fr.edgesB.merge(fr.outA[i]);
   return false;
 }
 
@@ -178,13 +191,13 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
   Integrator integ;
   SideSums sideA, sideB;
   int chainsA = 0, chainsB = 0;
-  Vec2 gA, hA, g, h;
+  Vec2 gA = Vec2::Zero(), hA = Vec2::Zero(), g = Vec2::Zero(), h = Vec2::Zero();
   if (query.area) {
-    clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.outA, fr.lB, InsideA{tol},
-              integ, sideA, true, &chainsA, &gA, &hA);
+    clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.edgesA, fr.outA, fr.lB,
+              InsideA{tol}, integ, sideA, true, &chainsA, &gA, &hA);
   }
-  clipEdges(fr.vB, B.numVertices(), fr.nB, fr.outB, fr.lA, InsideB{tol}, integ, sideB, query.area,
-            &chainsB, &g, &h);
+  clipEdges(fr.vB, B.numVertices(), fr.nB, fr.edgesB, fr.outB, fr.lA, InsideB{tol}, integ, sideB,
+            query.area, &chainsB, &g, &h);
 
   if (query.area) {
     if (!(integ.area > kTouchingArea * std::min(A.area, B.area))) return out;
