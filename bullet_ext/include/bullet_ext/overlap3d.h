@@ -15,10 +15,15 @@
 // cone to the reference point to V and to the centroid. All sums are taken relative to a
 // point on ∂O, so shallow overlaps keep their relative precision. Steps:
 //   1-2. early-out: bounding spheres, then the 15-axis test of the bounding boxes;
-//   3. which faces can take part. Two boxes (makeBox) are clipped in each other's frame, where
-//      a plane distance is one subtraction. Bodies of at most 64 faces test every face plane
-//      against every vertex of the other body (a separating-plane early-out whose outcome
-//      also says which planes can cut which face). Larger bodies use locality: for a convex
+//   3. which faces can take part. For boxes and small bodies, a face whose plane no vertex of
+//      the other body crosses cannot meet it. Two boxes (makeBox) are clipped in each other's frame, where a plane
+//      distance is one subtraction. Bodies of at most 64 faces test every face plane against
+//      every vertex of the other body (a separating-plane early-out whose outcome also says
+//      which planes can cut which face), and when A and B meet only the planes of faces that
+//      meet the other body can cut it: A's faces are clipped by B's faces near A (with a
+//      margin), B's by A's faces that kept a polygon, and the centroid of O strictly inside
+//      both bodies is the witness that they meet (failing it, every face is clipped by every
+//      plane its vertices lie outside of). Larger bodies use locality: for a convex
 //      X holding A (A's bounding sphere ∩ bounding box) that B meets, a point of
 //      X lies in B iff it satisfies the planes of B's faces that meet X; so only B's faces
 //      whose bounding balls meet X are clipped and clip A, and the same with A and B swapped.
