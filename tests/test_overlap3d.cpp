@@ -624,6 +624,8 @@ namespace {
 // The small bodies' path restricts each body's clipping to the planes of the other's faces
 // near it. Fuzz against the unculled reference: random hull pairs (6 to 30 points) moved
 // away through first touch in fine steps, both orders. The reference decides correctness.
+// Regression: without the centroid witness, the restricted pass reported an overlap for bodies
+// apart with no separating face plane (trial 14, step 13 failed).
 TEST(Overlap3DSmall, RandomPairsThroughFirstTouchMatchTheReference) {
   std::mt19937 rng(68);
   for (int trial = 0; trial < 40; ++trial) {

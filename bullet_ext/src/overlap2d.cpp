@@ -17,7 +17,6 @@ struct EdgeMask {
   void clear() {
     for (uint64_t& x : w) x = 0;
   }
-  void set(int i) { w[i >> 6] |= uint64_t{1} << (i & 63); }
   bool test(int i) const { return (w[i >> 6] >> (i & 63)) & 1; }
   void merge(const EdgeMask& o) {
     for (int k = 0; k < W; ++k) w[k] |= o.w[k];
