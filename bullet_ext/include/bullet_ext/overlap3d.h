@@ -56,8 +56,9 @@
 //      contained is not detected.
 //
 // The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
-// stack (a few KiB); large bodies use one fixed per-thread buffer sized by the capacity limits
-// of polyhedron.h (about 300 KiB, kept off the stack for threads with small stacks).
+// stack (about 1 KiB for boxes, 22 KiB for small bodies); large bodies use one fixed
+// per-thread buffer sized by the capacity limits of polyhedron.h (about 300 KiB, kept off the
+// stack for threads with small stacks).
 #pragma once
 
 #include <bullet_ext/polyhedron.h>
