@@ -3,6 +3,7 @@
 #include <bullet_ext/overlap3d.h>
 #include <gtest/gtest.h>
 
+#include "../bullet_ext/src/overlap3d_paths.h"
 #include "testing/test_shapes.h"
 
 #include <cmath>
@@ -640,6 +641,40 @@ TEST(Overlap3DSmall, RandomPairsThroughFirstTouchMatchTheReference) {
       expectMatchesReference(A, B, X, "trial " + std::to_string(trial) + " step " + std::to_string(step));
     }
   }
+}
+
+// The plane masks run four planes at a time with AVX2 where the processor has it, else two
+// with SSE2, else one, with the same arithmetic in the same order: every path must give the
+// same bits. The portable path is the reference (on a processor without AVX2 both runs take it).
+TEST(Overlap3DSmall, EveryInstructionSetPathGivesTheSameBits) {
+  struct Restore {
+    ~Restore() { internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest); }
+  } restore;
+  std::mt19937 rng(69);
+  int overlapping = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 6 + trial % 5 * 6, Vec3(1.0, 0.7, 0.5));
+    const ConvexPolyhedron B = randomHull(rng, 30 - trial % 5 * 6, Vec3(0.6, 0.9, 0.4));
+    const Pose3 X0 = overlappingPose(rng, A, B, 0.01, 0.2);
+    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
+    for (int step = 0; step < 8; ++step) {
+      const Pose3 X(X0.R, X0.p + 0.05 * step * u);
+      internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest);
+      const Overlap3 wide = computeOverlap3(A, B, X);
+      internal::setPlaneMaskPath(internal::PlaneMaskPath::Portable);
+      const Overlap3 portable = computeOverlap3(A, B, X);
+      const std::string tag = "trial " + std::to_string(trial) + " step " + std::to_string(step);
+      ASSERT_EQ(wide.overlapping, portable.overlapping) << tag;
+      EXPECT_EQ(wide.volume, portable.volume) << tag;
+      EXPECT_TRUE(wide.p_AC_A == portable.p_AC_A) << tag;
+      EXPECT_TRUE(wide.S_A == portable.S_A && wide.S_B == portable.S_B) << tag;
+      EXPECT_TRUE(wide.M_A == portable.M_A && wide.M_B == portable.M_B) << tag;
+      overlapping += wide.overlapping ? 1 : 0;
+    }
+  }
+  // Both overlapping and apart poses were compared.
+  EXPECT_GT(overlapping, 30);
+  EXPECT_LT(overlapping, 30 * 8);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #endif
 
 #include "inside_rules.h"
+#include "overlap3d_paths.h"
 
 namespace bullet_ext {
 namespace {
@@ -532,6 +533,8 @@ __attribute__((target("avx2"))) void planeMasksAvx2(const PlaneColumns& P, const
 }
 #endif
 
+bool gPortablePlaneMasks = false;  // internal::setPlaneMaskPath
+
 void planeMasks(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi, double loose,
                 PlaneBits* out) {
 #if defined(BULLET_EXT_X86_DISPATCH)
@@ -539,7 +542,7 @@ void planeMasks(const PlaneColumns& P, const Vec3* v, int count, double lo, doub
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx2") != 0;
   }();
-  if (avx2) return planeMasksAvx2(P, v, count, lo, hi, loose, out);
+  if (avx2 && !gPortablePlaneMasks) return planeMasksAvx2(P, v, count, lo, hi, loose, out);
 #endif
   planeMasksPortable(P, v, count, lo, hi, loose, out);
 }
@@ -807,6 +810,10 @@ LargeScratch& largeScratch() {
 }
 
 }  // namespace
+
+void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {
+  gPortablePlaneMasks = path == internal::PlaneMaskPath::Portable;
+}
 
 Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane,
                                   const OverlapQuery3& query) {
