@@ -472,9 +472,9 @@ struct PlaneColumns {
 
 // For each point v and plane k's signed distance s_k: bit k of atLeast when s_k ≥ lo, of
 // above when s_k > hi, of aboveLoose when s_k > loose. The distance is (nx x + ny y) + nz z - d,
-// the order of RawPlane's and Plane3's signedDistance, so the
-// bits agree with the clipping's own tests. Four planes at a time with AVX2 where the processor
-// has it (chosen once, at run time), else two with SSE2, else one.
+// the order of RawPlane's and Plane3's signedDistance, so the bits agree with the clipping's
+// own tests. Four planes at a time with AVX2 where the processor has it (chosen once, at run
+// time), else two with SSE2, else one; every path gives the same bits (test_overlap3d).
 struct PlaneBits {
   uint64_t atLeast, above, aboveLoose;
 };
