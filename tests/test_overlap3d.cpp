@@ -550,6 +550,23 @@ TEST(Overlap3DLarge, LongCrossedCylindersMatchTheUnculledReference) {
   }
 }
 
+// Long crossed cylinders moved apart through first touch (depth 0.012 to a gap of 0.01): the
+// side strips' boxes still meet the other body's bounds after the bodies part, so the culled
+// pass must report nothing there. Every step agrees with the reference, both orders.
+TEST(Overlap3DLarge, CrossedCylindersApartThroughFirstTouch) {
+  const ConvexPolyhedron C = cylinderHull(96, 0.3, 0.6, 0.0);
+  const Mat3 crossed = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()).toRotationMatrix();
+  int trial = 0;
+  for (const double angle : {0.21, -0.37}) {
+    const Mat3 R_AB = Eigen::AngleAxisd(angle, Vec3::UnitZ()).toRotationMatrix() * crossed;
+    for (int step = 0; step < 12; ++step) {
+      const Pose3 X_AB(R_AB, Vec3(0.013, 0.6 - 0.012 + 0.002 * step, -0.017));
+      expectMatchesReference(C, C, X_AB, "trial " + std::to_string(trial) + " step " + std::to_string(step));
+    }
+    ++trial;
+  }
+}
+
 // Moving B away from A through first touch: every step agrees with the reference, including
 // the apart steps whose bounds still overlap (the culled pass must report nothing there).
 TEST(Overlap3DLarge, ApproachThroughFirstTouch) {
