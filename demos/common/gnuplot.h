@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <vector>
 
 namespace demos {
 
@@ -21,6 +22,19 @@ inline bool runGnuplot(const std::string& script) {
     return false;
   }
   return true;
+}
+
+// A plot command: CSV columns first, first + 1, ... against column 1, one line each with its
+// title (in double quotes); the second line is dashed.
+inline std::string plotColumns(const std::string& csvPath, int first,
+                               const std::vector<std::string>& titles) {
+  std::string cmd = "plot '" + csvPath + "'";
+  for (std::size_t i = 0; i < titles.size(); ++i) {
+    if (i > 0) cmd += ", \\\n  ''";
+    cmd += " using 1:" + std::to_string(first + static_cast<int>(i)) + " with lines lw 2" +
+           (i == 1 ? " dt 2" : "") + " title \"" + titles[i] + "\"";
+  }
+  return cmd + "\n";
 }
 
 }  // namespace demos

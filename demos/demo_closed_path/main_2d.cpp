@@ -20,7 +20,6 @@
 // 8-point Gauss-Legendre on each. A translation makes A(s) quadratic per piece, so the work of
 // the two conservative laws is exact up to round-off; the third law's integrand is smooth per
 // piece and its error is estimated by halving the grid.
-#include <filesystem>
 #include <bullet_ext/contact.h>
 
 #include <CLI/CLI.hpp>
@@ -28,6 +27,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -343,25 +343,19 @@ int main(int argc, char** argv) {
         "set title \"Pass O -> O' at 0.05 m depth: F_x on the moving body\"\n"
         "set xlabel 'x of the moving body (m)'\n"
         "set ylabel 'F_x / max|F_x| (each law scaled by its own maximum)'\n"
-        "set yrange [-1.15:1.45]\n"
-        "plot '" +
-        csvPath + "' using 1:9 with lines lw 2 title \"" + std::string(kLawLabels[0]) +
-        ": W(O->O') = " + fmt(pass.W[0]) +
-        " J\", \\\n  '' using 1:10 with lines lw 2 dt 2 title \"" + kLawLabels[1] +
-        ": W = " + fmt(pass.W[1]) + " J\", \\\n  '' using 1:11 with lines lw 2 title \"" +
-        kLawLabels[2] + ": W = " + fmt(pass.W[2]) +
-        " J\"\n"
+        "set yrange [-1.15:1.45]\n" +
+        demos::plotColumns(csvPath, 9,
+                           {std::string(kLawLabels[0]) + ": W(O->O') = " + fmt(pass.W[0]) + " J",
+                            std::string(kLawLabels[1]) + ": W = " + fmt(pass.W[1]) + " J",
+                            std::string(kLawLabels[2]) + ": W = " + fmt(pass.W[2]) + " J"}) +
         "set title 'Rectangle in (x, y), corners in contact: cumulative work'\n"
         "set xlabel 'path parameter s (one unit per leg: +x, +y, -x, -y)'\n"
         "set ylabel 'cumulative work / positive work of the loop'\n"
-        "set yrange [*:*]\nset xtics 1\n"
-        "plot '" +
-        loopPath + "' using 1:8 with lines lw 2 title '" + kLawLabels[0] + ": end " +
-        fmt(loopW[0] / loopWplus[0]) + "', \\\n  '' using 1:9 with lines lw 2 dt 2 title '" +
-        kLawLabels[1] + ": end " + fmt(loopW[1] / loopWplus[1]) +
-        "', \\\n  '' using 1:10 with lines lw 2 title '" + kLawLabels[2] + ": end " +
-        fmt(loopW[2] / loopWplus[2]) +
-        "'\n"
+        "set yrange [*:*]\nset xtics 1\n" +
+        demos::plotColumns(loopPath, 8,
+                           {std::string(kLawLabels[0]) + ": end " + fmt(loopW[0] / loopWplus[0]),
+                            std::string(kLawLabels[1]) + ": end " + fmt(loopW[1] / loopWplus[1]),
+                            std::string(kLawLabels[2]) + ": end " + fmt(loopW[2] / loopWplus[2])}) +
         "unset multiplot\n";
     if (!demos::runGnuplot(script)) return 1;
   }

@@ -19,7 +19,6 @@
 // Gauss-Legendre per piece. On a translation leg V is a cubic per piece and the conservative
 // work is exact; on a rotation leg it is analytic per piece and the rule converges far below
 // round-off at the grid used (the half-grid change is printed).
-#include <filesystem>
 #include <bullet_ext/contact.h>
 
 #include <CLI/CLI.hpp>
@@ -27,6 +26,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <string>
@@ -356,21 +356,14 @@ int main(int argc, char** argv) {
         "set grid\nset key top right box opaque\nset xtics 1\n"
         "set xlabel 'loop parameter s (one unit per leg)'\n"
         "set title 'Work integrand dW/ds = F.dx/ds + T.k dtheta/ds'\n"
-        "set ylabel 'dW/ds / max|dW/ds| (each law scaled by its own maximum)'\n"
-        "plot '" +
-        csvPath + "' using 1:9 with lines lw 2 title '" + kLawLabels[0] +
-        "', \\\n  '' using 1:10 with lines lw 2 dt 2 title '" + kLawLabels[1] +
-        "', \\\n  '' using 1:11 with lines lw 2 title '" + kLawLabels[2] +
-        "'\n"
+        "set ylabel 'dW/ds / max|dW/ds| (each law scaled by its own maximum)'\n" +
+        demos::plotColumns(csvPath, 9, {kLawLabels[0], kLawLabels[1], kLawLabels[2]}) +
         "set title 'Cumulative work around the loop'\nset key top right\n"
-        "set ylabel 'cumulative work / positive work of the loop'\n"
-        "plot '" +
-        csvPath + "' using 1:15 with lines lw 2 title '" + kLawLabels[0] + ": end " +
-        fmt(W[0] / Wplus[0]) + "', \\\n  '' using 1:16 with lines lw 2 dt 2 title '" +
-        kLawLabels[1] + ": end " + fmt(W[1] / Wplus[1]) +
-        "', \\\n  '' using 1:17 with lines lw 2 title '" + kLawLabels[2] + ": end " +
-        fmt(W[2] / Wplus[2]) +
-        "'\n"
+        "set ylabel 'cumulative work / positive work of the loop'\n" +
+        demos::plotColumns(csvPath, 15,
+                           {std::string(kLawLabels[0]) + ": end " + fmt(W[0] / Wplus[0]),
+                            std::string(kLawLabels[1]) + ": end " + fmt(W[1] / Wplus[1]),
+                            std::string(kLawLabels[2]) + ": end " + fmt(W[2] / Wplus[2])}) +
         "unset multiplot\n";
     if (!demos::runGnuplot(script)) return 1;
   }
