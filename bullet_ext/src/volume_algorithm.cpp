@@ -18,8 +18,8 @@ VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstru
       m_swapped(swapped) {
   const btCollisionObjectWrapper* a = swapped ? body1Wrap : body0Wrap;
   const btCollisionObjectWrapper* b = swapped ? body0Wrap : body1Wrap;
-  m_kind = world->pairKind(a->getCollisionObject(), a->getCollisionShape()->getShapeType(), b->getCollisionObject(),
-                           b->getCollisionShape()->getShapeType());
+  m_kind = world->pairKind(a->getCollisionObject(), a->getCollisionShape()->getShapeType(),
+                           b->getCollisionObject(), b->getCollisionShape()->getShapeType());
   if (m_kind == PairKind::Manifold) {
     // Bullet's own algorithm for the pair, writing into the slot's private manifold.
     m_slot->manifold = std::make_unique<btPersistentManifold>(
@@ -29,11 +29,13 @@ VolumeContactAlgorithm::VolumeContactAlgorithm(const btCollisionAlgorithmConstru
     btCollisionAlgorithmConstructionInfo inner(ci.m_dispatcher1, 0);
     btPersistentManifold* mf = m_slot->manifold.get();
     if (b->getCollisionShape()->getShapeType() == STATIC_PLANE_PROXYTYPE) {
-      void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(btConvexPlaneCollisionAlgorithm));
+      void* mem =
+          ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(btConvexPlaneCollisionAlgorithm));
       m_inner = new (mem) btConvexPlaneCollisionAlgorithm(mf, inner, a, b, false, 3, 3);
     } else {
       void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(btConvexConvexAlgorithm));
-      m_inner = new (mem) btConvexConvexAlgorithm(mf, inner, a, b, world->penetrationSolver(), 0, 3);
+      m_inner =
+          new (mem) btConvexConvexAlgorithm(mf, inner, a, b, world->penetrationSolver(), 0, 3);
     }
   }
 }
@@ -53,7 +55,8 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
   const btCollisionObjectWrapper* b = m_swapped ? body0Wrap : body1Wrap;
   // Sensors and ghosts (no contact response) get no force, whatever their flags were when the
   // pair was made.
-  if (!a->getCollisionObject()->hasContactResponse() || !b->getCollisionObject()->hasContactResponse()) {
+  if (!a->getCollisionObject()->hasContactResponse() ||
+      !b->getCollisionObject()->hasContactResponse()) {
     m_world->release(m_slot);
     return;
   }
@@ -87,7 +90,8 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
       const double r = sa->polygon.boundingRadius + sb->polygon.boundingRadius;
       apart = d.x() * d.x() + d.y() * d.y() >= r * r;
     } else {
-      const btVector3 d = X_WA * toBullet(sa->boundingCenter()) - X_WB * toBullet(sb->boundingCenter());
+      const btVector3 d =
+          X_WA * toBullet(sa->boundingCenter()) - X_WB * toBullet(sb->boundingCenter());
       const double r = sa->boundingRadius() + sb->boundingRadius();
       apart = d.length2() >= r * r;
     }

@@ -1,29 +1,28 @@
 // The installed world: shapes, pair slots, the force stage's computation, install/uninstall.
 #include <BulletCollision/CollisionDispatch/btCollisionConfiguration.h>
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
-#include <LinearMath/btPoolAllocator.h>
 #include <BulletCollision/CollisionShapes/btBox2dShape.h>
 #include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <BulletCollision/CollisionShapes/btConvex2dShape.h>
 #include <BulletCollision/CollisionShapes/btConvexHullShape.h>
 #include <BulletCollision/CollisionShapes/btConvexPointCloudShape.h>
-#include <BulletCollision/CollisionShapes/btBvhTriangleMeshShape.h>
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
 #include <BulletCollision/CollisionShapes/btMultiSphereShape.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
 #include <BulletCollision/CollisionShapes/btStaticPlaneShape.h>
 #include <BulletDynamics/Dynamics/btDiscreteDynamicsWorld.h>
 #include <BulletDynamics/Dynamics/btRigidBody.h>
+#include <LinearMath/btPoolAllocator.h>
+#include <bullet_ext/bullet_mesh.h>
+#include <bullet_ext/bullet_smooth_shapes.h>
+#include <bullet_ext/sphere.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
-
-#include <bullet_ext/bullet_mesh.h>
-#include <bullet_ext/bullet_smooth_shapes.h>
-#include <bullet_ext/sphere.h>
 
 #include "number_text.h"
 #include "volume_algorithm.h"
@@ -37,12 +36,15 @@ namespace {
 struct SolverOwnership : btDiscreteDynamicsWorld {
   using btDiscreteDynamicsWorld::m_ownsConstraintSolver;
 };
-bool& ownsSolver(btDiscreteDynamicsWorld& w) { return w.*(&SolverOwnership::m_ownsConstraintSolver); }
+bool& ownsSolver(btDiscreteDynamicsWorld& w) {
+  return w.*(&SolverOwnership::m_ownsConstraintSolver);
+}
 
 // The shape types the volume model handles, and which of them are planar.
-constexpr int kSolidTypes[] = {BOX_SHAPE_PROXYTYPE,      CONVEX_HULL_SHAPE_PROXYTYPE, CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE,
-                               SPHERE_SHAPE_PROXYTYPE,   CYLINDER_SHAPE_PROXYTYPE,    CAPSULE_SHAPE_PROXYTYPE,
-                               CONE_SHAPE_PROXYTYPE,     MULTI_SPHERE_SHAPE_PROXYTYPE};
+constexpr int kSolidTypes[] = {
+    BOX_SHAPE_PROXYTYPE,    CONVEX_HULL_SHAPE_PROXYTYPE, CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE,
+    SPHERE_SHAPE_PROXYTYPE, CYLINDER_SHAPE_PROXYTYPE,    CAPSULE_SHAPE_PROXYTYPE,
+    CONE_SHAPE_PROXYTYPE,   MULTI_SPHERE_SHAPE_PROXYTYPE};
 constexpr int kPlanarTypes[] = {CONVEX_2D_SHAPE_PROXYTYPE, BOX_2D_SHAPE_PROXYTYPE};
 // Static meshes and height fields, the solids they bound (mesh_solid.h), against every
 // solid type.
@@ -53,7 +55,9 @@ bool polyhedral(int type) {
          std::find(std::begin(kSolidTypes), std::end(kSolidTypes), type) != std::end(kSolidTypes);
 }
 
-std::string num(double x) { return numberText(x, 17); }
+std::string num(double x) {
+  return numberText(x, 17);
+}
 
 // 2D convex hull (counter-clockwise, collinear points dropped) of a planar point set.
 std::vector<Vec2> hull2d(std::vector<Vec2> p) {
@@ -99,7 +103,8 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
     case MULTI_SPHERE_SHAPE_PROXYTYPE: {
       const auto* m = static_cast<const btMultiSphereShape*>(s);
       k.extra = m->getSphereCount();
-      if (m->getSphereCount() > 0) k.size = m->getSpherePosition(0) + btVector3(m->getSphereRadius(0), 0, 0);
+      if (m->getSphereCount() > 0)
+        k.size = m->getSpherePosition(0) + btVector3(m->getSphereRadius(0), 0, 0);
       break;
     }
     case CONVEX_HULL_SHAPE_PROXYTYPE: {
@@ -157,7 +162,8 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
       if (hull.getNumPoints() <= kMaxPolyhedronVertices) {
         e.polyhedron = makePolyhedron(hull);
       } else {
-        const SimplifiedHull h = simplifiedHull(hull, tessellationTolerance > 0 ? tessellationTolerance : 1e-3);
+        const SimplifiedHull h =
+            simplifiedHull(hull, tessellationTolerance > 0 ? tessellationTolerance : 1e-3);
         e.polyhedron = h.polyhedron;
         e.smooth = h.simplified;
       }
@@ -182,7 +188,8 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
       const auto* c = static_cast<const btConvexPointCloudShape*>(s);
       std::vector<Vec3> pts;
-      for (int i = 0; i < c->getNumPoints(); ++i) pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.key.scaling));
+      for (int i = 0; i < c->getNumPoints(); ++i)
+        pts.push_back(toEigen(c->getUnscaledPoints()[i] * e.key.scaling));
       e.polyhedron = makeConvexHull(pts, "btConvexPointCloudShape");
       e.skin = s->getMargin();
       break;
@@ -198,17 +205,20 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
     case TRIANGLE_MESH_SHAPE_PROXYTYPE:
       e.kind = ShapeEntry::Kind::Mesh;
       e.mesh = std::make_shared<MeshSolid>(
-          makeMeshSolid(*static_cast<const btBvhTriangleMeshShape*>(s), defaultMeshSolidDef(), "btBvhTriangleMeshShape"));
+          makeMeshSolid(*static_cast<const btBvhTriangleMeshShape*>(s), defaultMeshSolidDef(),
+                        "btBvhTriangleMeshShape"));
       break;
     case TERRAIN_SHAPE_PROXYTYPE:
       e.kind = ShapeEntry::Kind::Mesh;
-      e.mesh = std::make_shared<MeshSolid>(makeMeshSolid(*static_cast<const btHeightfieldTerrainShape*>(s),
-                                                         defaultMeshSolidDef(), "btHeightfieldTerrainShape"));
+      e.mesh = std::make_shared<MeshSolid>(
+          makeMeshSolid(*static_cast<const btHeightfieldTerrainShape*>(s), defaultMeshSolidDef(),
+                        "btHeightfieldTerrainShape"));
       break;
     case STATIC_PLANE_PROXYTYPE: {
       const auto* p = static_cast<const btStaticPlaneShape*>(s);
       const Vec3 n = toEigen(p->getPlaneNormal());
-      if (!(n.norm() > 0) || !n.allFinite()) throw InvalidInput("btStaticPlaneShape: the normal is zero or not finite");
+      if (!(n.norm() > 0) || !n.allFinite())
+        throw InvalidInput("btStaticPlaneShape: the normal is zero or not finite");
       e.kind = ShapeEntry::Kind::Plane;
       e.plane.n = n.normalized();
       e.plane.d = p->getPlaneConstant() / n.norm();
@@ -243,7 +253,8 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
       break;
     }
     default:
-      throw InvalidInput("shape type " + std::to_string(s->getShapeType()) + " is not handled by volume contact");
+      throw InvalidInput("shape type " + std::to_string(s->getShapeType()) +
+                         " is not handled by volume contact");
   }
   return e;
 }
@@ -259,7 +270,8 @@ bool handled(int type) {
 }
 
 // Every shape an object uses, compound children included.
-void forEachShape(const btCollisionShape* s, const std::function<void(const btCollisionShape*)>& f) {
+void forEachShape(const btCollisionShape* s,
+                  const std::function<void(const btCollisionShape*)>& f) {
   if (s->getShapeType() == COMPOUND_SHAPE_PROXYTYPE) {
     const auto* c = static_cast<const btCompoundShape*>(s);
     for (int i = 0; i < c->getNumChildShapes(); ++i) forEachShape(c->getChildShape(i), f);
@@ -273,7 +285,9 @@ void forEachShape(const btCollisionShape* s, const std::function<void(const btCo
 // ---------------------------------------------------------------------------------------
 // Definitions
 
-WorldContactDef defaultWorldContactDef() { return WorldContactDef{}; }
+WorldContactDef defaultWorldContactDef() {
+  return WorldContactDef{};
+}
 
 Material combineMaterials(const Material& a, const Material& b) {
   Material m;
@@ -296,10 +310,12 @@ void validateWorldContactDef(const WorldContactDef& d) {
   }
   // The penetration law serves the penetration method, §3 spheres and per-body overrides.
   if (!(d.penetrationKn > 0.0) || !std::isfinite(d.penetrationKn)) {
-    throw InvalidInput("def.penetrationKn must be positive and finite, got " + num(d.penetrationKn));
+    throw InvalidInput("def.penetrationKn must be positive and finite, got " +
+                       num(d.penetrationKn));
   }
   if (!(d.penetrationExponent >= 1.0) || !std::isfinite(d.penetrationExponent)) {
-    throw InvalidInput("def.penetrationExponent must be at least 1, got " + num(d.penetrationExponent));
+    throw InvalidInput("def.penetrationExponent must be at least 1, got " +
+                       num(d.penetrationExponent));
   }
   if (!(d.tessellationTolerance >= 0.0 && d.tessellationTolerance < 0.5)) {
     throw InvalidInput("def.tessellationTolerance must lie in [0, 0.5) (0: automatic), got " +
@@ -309,7 +325,8 @@ void validateWorldContactDef(const WorldContactDef& d) {
     throw InvalidInput("def.selection is Filter but def.filter is empty");
   }
   if (!(d.safeTimeStepFraction > 0.0 && d.safeTimeStepFraction <= 1.0)) {
-    throw InvalidInput("def.safeTimeStepFraction must lie in (0, 1], got " + num(d.safeTimeStepFraction));
+    throw InvalidInput("def.safeTimeStepFraction must lie in (0, 1], got " +
+                       num(d.safeTimeStepFraction));
   }
 }
 
@@ -333,7 +350,8 @@ ContactWorldImpl::ContactWorldImpl(btDiscreteDynamicsWorld& world, const WorldCo
 ContactWorldImpl::~ContactWorldImpl() = default;
 
 void ContactWorldImpl::warn(const std::string& message) {
-  if (std::find(m_warnings.begin(), m_warnings.end(), message) == m_warnings.end() && m_warnings.size() < 100) {
+  if (std::find(m_warnings.begin(), m_warnings.end(), message) == m_warnings.end() &&
+      m_warnings.size() < 100) {
     m_warnings.push_back(message);
   }
 }
@@ -342,7 +360,8 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   const ShapeEntry::Key key = keyOf(s);
   auto it = m_shapes.find(s);
   if (it != m_shapes.end() && it->second.key == key) return &it->second;
-  if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key) return nullptr;
+  if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key)
+    return nullptr;
   try {
     ShapeEntry e = buildShape(s, m_def.tessellationTolerance);
     return &(m_shapes[s] = std::move(e));
@@ -391,7 +410,8 @@ void ContactWorldImpl::freeSlot(PairSlot* slot) {
   // A pair that ends without a last dispatch (a compound's child pair) lets its springs go.
   if (slot->state.touching) m_dissipatedFriction += slot->state.springEnergy;
   // A record of this step may still point at it: neutralise.
-  if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0) m_records[slot->recordIndex].slot = nullptr;
+  if (slot->recordedStep == m_ledger.step && slot->recordIndex >= 0)
+    m_records[slot->recordIndex].slot = nullptr;
   slot->live = false;
   slot->energy = 0.0;
   m_freeSlots.push_back(slot);
@@ -424,7 +444,8 @@ void ContactWorldImpl::release(PairSlot* slot) {
 }
 
 void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material& m) {
-  if (!(m.friction < 0 || std::isfinite(m.friction))) throw InvalidInput("material.friction must be finite");
+  if (!(m.friction < 0 || std::isfinite(m.friction)))
+    throw InvalidInput("material.friction must be finite");
   if (m.restitution > 1.0 || !(m.restitution < 0 || std::isfinite(m.restitution))) {
     throw InvalidInput("material.restitution must lie in [0, 1], got " + num(m.restitution));
   }
@@ -437,7 +458,8 @@ void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enab
   // Existing pairs of this body get their algorithm again from the create functions.
   btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
   if (proxy) {
-    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(proxy, m_world.getDispatcher());
+    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
+        proxy, m_world.getDispatcher());
   }
 }
 
@@ -451,7 +473,8 @@ void ContactWorldImpl::setBodyModel(const btCollisionObject* body, BodyModel mod
   // Existing pairs of this body get their algorithm again from the create functions.
   btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
   if (proxy) {
-    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(proxy, m_world.getDispatcher());
+    m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
+        proxy, m_world.getDispatcher());
   }
 }
 
@@ -460,14 +483,16 @@ BodyModel ContactWorldImpl::bodyModel(const btCollisionObject* body) const {
   return it == m_models.end() ? BodyModel::Default : it->second;
 }
 
-BodyModel ContactWorldImpl::pairModel(const btCollisionObject* a, const btCollisionObject* b) const {
+BodyModel ContactWorldImpl::pairModel(const btCollisionObject* a,
+                                      const btCollisionObject* b) const {
   // Bullet > Penetration > Volume > Default: the enumerators are in that order.
   const BodyModel m = std::max(bodyModel(a), bodyModel(b));
   if (m != BodyModel::Default) return m;
   return m_def.method == ContactMethod::Penetration ? BodyModel::Penetration : BodyModel::Volume;
 }
 
-PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b, int typeB) const {
+PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA,
+                                    const btCollisionObject* b, int typeB) const {
   const BodyModel m = pairModel(a, b);
   const bool spherePair = (typeA == SPHERE_SHAPE_PROXYTYPE || typeA == STATIC_PLANE_PROXYTYPE) &&
                           (typeB == SPHERE_SHAPE_PROXYTYPE || typeB == STATIC_PLANE_PROXYTYPE);
@@ -483,7 +508,8 @@ PairKind ContactWorldImpl::pairKind(const btCollisionObject* a, int typeA, const
   if (m != BodyModel::Penetration || mesh) return PairKind::Volume;
   // The MPR detector takes the pairs of two polyhedra, or a polyhedron and a plane (always B);
   // pairs with a sphere and planar pairs keep Bullet's detector.
-  const bool polyA = polyhedral(typeA), polyB = polyhedral(typeB) || typeB == STATIC_PLANE_PROXYTYPE;
+  const bool polyA = polyhedral(typeA),
+             polyB = polyhedral(typeB) || typeB == STATIC_PLANE_PROXYTYPE;
   const bool mpr = m_def.penetrationDetector == PenetrationDetector::Mpr && polyA && polyB;
   return mpr ? PairKind::Mpr : PairKind::Manifold;
 }
@@ -493,7 +519,8 @@ size_t ContactWorldImpl::pairStateBytes() const {
   // Bullet's detector keeps a manifold for every non-sphere pair; MPR keeps none for pairs of
   // polyhedra and planes, the figure given here (pairs with a sphere, and planar pairs, still
   // have one: add sizeof(btPersistentManifold) for those).
-  if (m_def.method == ContactMethod::Penetration && m_def.penetrationDetector == PenetrationDetector::Bullet)
+  if (m_def.method == ContactMethod::Penetration &&
+      m_def.penetrationDetector == PenetrationDetector::Bullet)
     bytes += sizeof(btPersistentManifold);
   return bytes;
 }
@@ -516,22 +543,33 @@ void ContactWorldImpl::resolveMaterial(const PairRecord& r) {
   // penetration law; volume contacts of a sphere are curved (V ∝ d², S ∝ d, so F ∝ d^{2m-1}
   // under the power potential, d² under Hertz, d under linear); the others meet face first.
   double q = m_faceExponent;
-  const bool curved = r.shapeA->kind == ShapeEntry::Kind::Sphere || r.shapeB->kind == ShapeEntry::Kind::Sphere;
+  const bool curved =
+      r.shapeA->kind == ShapeEntry::Kind::Sphere || r.shapeB->kind == ShapeEntry::Kind::Sphere;
   if (r.kind != PairKind::Volume) {
     q = m_def.penetrationExponent;
   } else if (curved) {
     switch (m_def.potential.model) {
-      case PotentialModel::Linear: q = 1.0; break;
-      case PotentialModel::Hertz: q = 2.0; break;
-      case PotentialModel::Power: q = 2.0 * m_def.potential.m - 1.0; break;
-      case PotentialModel::Custom: break;
+      case PotentialModel::Linear:
+        q = 1.0;
+        break;
+      case PotentialModel::Hertz:
+        q = 2.0;
+        break;
+      case PotentialModel::Power:
+        q = 2.0 * m_def.potential.m - 1.0;
+        break;
+      case PotentialModel::Custom:
+        break;
     }
   }
   s.forceExponent = q;
   // The law's inversion integrates a contact when q ≠ 1 (tens of ms): once per law.
   auto it = m_zetaByLaw.find({m.restitution, q});
   if (it == m_zetaByLaw.end())
-    it = m_zetaByLaw.emplace(std::make_pair(m.restitution, q), dampingRatioForRestitution(m.restitution, q)).first;
+    it =
+        m_zetaByLaw
+            .emplace(std::make_pair(m.restitution, q), dampingRatioForRestitution(m.restitution, q))
+            .first;
   s.zeta = it->second;
   s.materialVersion = m_materialVersion;
 }
@@ -593,7 +631,8 @@ Vec3 ContactWorldImpl::stepAcceleration(const btCollisionObject* o) const {
 
 // The conservative contact of one recorded pair, torque about body A's centre. Pure: it
 // reads the record and the shapes only, so the stage may run many at once.
-void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const {
+void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c,
+                                           double& minVolume) const {
   const ShapeEntry& A = *r.shapeA;
   const ShapeEntry& B = *r.shapeB;
   const Pose3 X_WA = toPose(r.X_WA);
@@ -614,8 +653,9 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
   if (r.kind == PairKind::SphereDepth) {
     // Paper §3: the penetration depth along the centres (sphere-sphere or sphere-plane).
     const PenetrationLaw law{m_def.penetrationKn, m_def.penetrationExponent};
-    c = B.kind == Kind::Plane ? computePenetrationContactSpherePlane(A.radius, X_WA.p, planeIn(Pose3()), law)
-                              : computePenetrationContactSphereSphere(A.radius, X_WA.p, B.radius, X_WB.p, law);
+    c = B.kind == Kind::Plane
+            ? computePenetrationContactSpherePlane(A.radius, X_WA.p, planeIn(Pose3()), law)
+            : computePenetrationContactSphereSphere(A.radius, X_WA.p, B.radius, X_WB.p, law);
     minVolume = B.kind == Kind::Plane ? A.radius : std::min(A.radius, B.radius);
   } else if (A.kind == Kind::Sphere || B.kind == Kind::Sphere) {
     Overlap3 o;
@@ -632,7 +672,8 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
       o = computeOverlapPolyhedronSphere(A.polyhedron, B.radius, X_AB.p);
     }
     c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
-    minVolume = B.kind == Kind::Plane || B.kind == Kind::Mesh ? A.volume() : std::min(A.volume(), B.volume());
+    minVolume = B.kind == Kind::Plane || B.kind == Kind::Mesh ? A.volume()
+                                                              : std::min(A.volume(), B.volume());
   } else if (A.kind == Kind::Polygon) {
     const Pose2 P_WA = planarPose(r.X_WA), P_WB = planarPose(r.X_WB);
     const Contact2 c2 = computeContact2(A.polygon, P_WA, B.polygon, P_WB, m_contactDef);
@@ -650,11 +691,13 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
     minVolume = std::min(A.polygon.area, B.polygon.area);
   } else if (B.kind == Kind::Mesh) {
     // The solid the mesh bounds: one overlap however many triangles A meets.
-    const Overlap3 o = computeOverlapMesh3(A.polyhedron, *B.mesh, relativePose(X_WB, X_WA), overlapQuery3(m_contactDef));
+    const Overlap3 o = computeOverlapMesh3(A.polyhedron, *B.mesh, relativePose(X_WB, X_WA),
+                                           overlapQuery3(m_contactDef));
     c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
     minVolume = A.polyhedron.volume;
   } else if (B.kind == Kind::Plane) {
-    const Overlap3 o = computeOverlapHalfspace3(A.polyhedron, planeIn(X_WA), overlapQuery3(m_contactDef));
+    const Overlap3 o =
+        computeOverlapHalfspace3(A.polyhedron, planeIn(X_WA), overlapQuery3(m_contactDef));
     c = contactFromOverlap(o, X_WA, X_WB.p, m_contactDef);
     minVolume = A.polyhedron.volume;
   } else {
@@ -667,8 +710,11 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c, dou
 }
 
 double ContactWorldImpl::pairStiffness(const PairRecord& r, const Contact3& c) const {
-  if (r.kind == PairKind::SphereDepth) return PenetrationLaw{m_def.penetrationKn, m_def.penetrationExponent}.stiffness(c.volume);
-  const bool curved = r.shapeA->kind == ShapeEntry::Kind::Sphere || r.shapeB->kind == ShapeEntry::Kind::Sphere || r.shapeA->smooth || r.shapeB->smooth;
+  if (r.kind == PairKind::SphereDepth)
+    return PenetrationLaw{m_def.penetrationKn, m_def.penetrationExponent}.stiffness(c.volume);
+  const bool curved = r.shapeA->kind == ShapeEntry::Kind::Sphere ||
+                      r.shapeB->kind == ShapeEntry::Kind::Sphere || r.shapeA->smooth ||
+                      r.shapeB->smooth;
   return effectiveStiffness(m_def.potential, c.volume, c.areaVector, curved);
 }
 
@@ -691,10 +737,11 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
   p.tangentialStiffnessRatio = m_def.tangentialStiffnessRatio;
   p.patch = m_def.patchDamping;
   p.dt = m_world.getSolverInfo().m_timeStep;
-  if (c.hasPoint) p.normalAcceleration = c.normal.dot(stepAcceleration(r.bodyA) - stepAcceleration(r.bodyB));
+  if (c.hasPoint)
+    p.normalAcceleration = c.normal.dot(stepAcceleration(r.bodyA) - stepAcceleration(r.bodyB));
   const PairWrench w = dissipativeWrench(c, k, mA, mB, p, slot.state);
-  m_taken.push_back({r.bodyA, r.bodyB, c.point, w.damping, w.friction, power(w.damping, c.point, mA, mB),
-                     power(w.friction, c.point, mA, mB)});
+  m_taken.push_back({r.bodyA, r.bodyB, c.point, w.damping, w.friction,
+                     power(w.damping, c.point, mA, mB), power(w.friction, c.point, mA, mB)});
 
   wakeByKinematic(r.bodyA, r.bodyB);
   // Equal and opposite on one line: B's torque about its centre. The conservative part was
@@ -734,7 +781,8 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   // in parallel damp the pair as one contact of N times the stiffness would.
   const double skin = r.shapeA->skin + r.shapeB->skin;
   int penetrating = 0;
-  for (int i = 0; i < m.getNumContacts(); ++i) penetrating += m.getContactPoint(i).getDistance() + skin < 0 ? 1 : 0;
+  for (int i = 0; i < m.getNumContacts(); ++i)
+    penetrating += m.getContactPoint(i).getDistance() + skin < 0 ? 1 : 0;
   const double mEff = invMassSum > 0 && penetrating > 0 ? 1.0 / (invMassSum * penetrating) : 0.0;
   bool any = false;
   slot.energy = 0.0;
@@ -758,8 +806,9 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
 // One point of the penetration baseline: depth d > 0, normal n (world, pushes A out of B) at
 // x, its dashpot sized for the mass mEff. Adds the wrenches, the work taken, the spring's
 // energy kn d^(β+1)/(β+1) to the slot, the stiffness to the ledger and the report.
-void ContactWorldImpl::penetrationPoint(const PairRecord& r, const BodyMotion& mA, const BodyMotion& mB,
-                                        double mEff, const Vec3& x, const Vec3& n, double d) {
+void ContactWorldImpl::penetrationPoint(const PairRecord& r, const BodyMotion& mA,
+                                        const BodyMotion& mB, double mEff, const Vec3& x,
+                                        const Vec3& n, double d) {
   PairSlot& slot = *r.slot;
   const double invMassSum = mA.invMass + mB.invMass;
   const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
@@ -790,7 +839,8 @@ void ContactWorldImpl::penetrationPoint(const PairRecord& r, const BodyMotion& m
   // N points in parallel on the pair's mass: each point's share of the mass is mEff, so the
   // pair's frequency is that of k on mEff (not on the whole mass, which would hide a factor
   // sqrt(N) in the critical step).
-  m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, mEff > 0 ? k / mEff : k * invMassSum);
+  m_ledger.maxStiffnessPerMass =
+      std::max(m_ledger.maxStiffnessPerMass, mEff > 0 ? k / mEff : k * invMassSum);
   m_reports.push_back({r.bodyA, r.bodyB, x, n, F, 0.0, false});
 }
 
@@ -897,7 +947,8 @@ void ContactWorldImpl::computeAndApply() {
 #endif
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
-    if (r.slot && r.kind != PairKind::Manifold) conservativeContact(r, m_contacts[i], m_minVolumes[i]);
+    if (r.slot && r.kind != PairKind::Manifold)
+      conservativeContact(r, m_contacts[i], m_minVolumes[i]);
   }
   // The conservative forces first, so that every dashpot sees the accelerations of the step.
   for (int i = 0; i < n; ++i) {
@@ -928,14 +979,16 @@ void ContactWorldImpl::computeAndApply() {
   m_ledger.dissipatedDamping = m_dissipatedDamping;
   m_ledger.dissipatedFriction = m_dissipatedFriction;
   m_ledger.dissipated = m_dissipatedDamping + m_dissipatedFriction;
-  m_ledger.criticalTimeStep = m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;
+  m_ledger.criticalTimeStep =
+      m_ledger.maxStiffnessPerMass > 0 ? 2.0 / std::sqrt(m_ledger.maxStiffnessPerMass) : 0.0;
   if (m_def.computeEnergy) accumulateLedger();
   // The one place that writes contact forces into bodies.
   for (const Accum& a : m_accum) {
     a.body->applyCentralForce(toBullet(a.F));
     a.body->applyTorque(toBullet(a.T));
   }
-  m_ledger.stageSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  m_ledger.stageSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 void ContactWorldImpl::restore() {
@@ -989,19 +1042,23 @@ void dropPairAlgorithms(btDiscreteDynamicsWorld& world) {
     }
   } drop;
   drop.d = world.getDispatcher();
-  world.getBroadphase()->getOverlappingPairCache()->processAllOverlappingPairs(&drop, world.getDispatcher());
+  world.getBroadphase()->getOverlappingPairCache()->processAllOverlappingPairs(
+      &drop, world.getDispatcher());
 }
 
 class InstalledWorld : public ContactWorldImpl {
  public:
-  InstalledWorld(btDiscreteDynamicsWorld& world, const WorldContactDef& def) : ContactWorldImpl(world, def), m_w(world) {
+  InstalledWorld(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
+      : ContactWorldImpl(world, def), m_w(world) {
     auto* dispatcher = dynamic_cast<btCollisionDispatcher*>(world.getDispatcher());
-    if (!dispatcher) throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
+    if (!dispatcher)
+      throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
     btCollisionConfiguration* config = dispatcher->getCollisionConfiguration();
     const int pool = config->getCollisionAlgorithmPool()->getElementSize();
     if (pool < static_cast<int>(sizeof(VolumeContactAlgorithm))) {
-      throw InvalidInput("install: the collision configuration's algorithm pool holds " + std::to_string(pool) +
-                         "-byte elements; volume contact needs " + std::to_string(sizeof(VolumeContactAlgorithm)) +
+      throw InvalidInput("install: the collision configuration's algorithm pool holds " +
+                         std::to_string(pool) + "-byte elements; volume contact needs " +
+                         std::to_string(sizeof(VolumeContactAlgorithm)) +
                          " (set m_customCollisionAlgorithmMaxElementSize)");
     }
     // Every shape already in the world must build: errors belong here, not mid-step.

@@ -2,23 +2,21 @@
 // stage (a btConstraintSolver decorator) and the installed world.
 #pragma once
 
-#include <bullet_ext/world.h>
-
 #include <BulletCollision/BroadphaseCollision/btCollisionAlgorithm.h>
 #include <BulletCollision/CollisionDispatch/btCollisionDispatcher.h>
 #include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
 #include <BulletCollision/NarrowPhaseCollision/btPersistentManifold.h>
 #include <BulletDynamics/ConstraintSolver/btConstraintSolver.h>
 #include <LinearMath/btTransform.h>
+#include <bullet_ext/bullet_shapes.h>
+#include <bullet_ext/mesh_solid.h>
+#include <bullet_ext/penetration.h>
+#include <bullet_ext/world.h>
 
 #include <deque>
 #include <map>
 #include <memory>
 #include <unordered_map>
-
-#include <bullet_ext/bullet_shapes.h>
-#include <bullet_ext/mesh_solid.h>
-#include <bullet_ext/penetration.h>
 
 #include "contact_dynamics.h"
 
@@ -32,15 +30,17 @@ struct ShapeEntry {
   enum class Kind { Polyhedron, Polygon, Plane, Sphere, Mesh } kind = Kind::Polyhedron;
   ConvexPolyhedron polyhedron;
   ConvexPolygon polygon;
-  Plane3 plane;               // body frame, solid side n·x ≤ d
-  double radius = 0.0;        // sphere, centred on the shape's origin
-  std::shared_ptr<const MeshSolid> mesh;  // static triangle mesh or height field: the solid it bounds
-  bool smooth = false;        // a tessellated smooth shape (its polyhedron approximates it)
+  Plane3 plane;         // body frame, solid side n·x ≤ d
+  double radius = 0.0;  // sphere, centred on the shape's origin
+  std::shared_ptr<const MeshSolid>
+      mesh;             // static triangle mesh or height field: the solid it bounds
+  bool smooth = false;  // a tessellated smooth shape (its polyhedron approximates it)
   // The shape's bounding sphere in its own frame (every kind but the plane).
   Vec3 boundingCenter() const {
     if (kind == Kind::Sphere) return Vec3::Zero();
     if (kind == Kind::Mesh) return 0.5 * (mesh->boxLo + mesh->boxHi);
-    if (kind == Kind::Polygon) return Vec3(polygon.boundingCenter.x(), polygon.boundingCenter.y(), 0);
+    if (kind == Kind::Polygon)
+      return Vec3(polygon.boundingCenter.x(), polygon.boundingCenter.y(), 0);
     return polyhedron.boundingCenter;
   }
   double boundingRadius() const {
@@ -57,11 +57,12 @@ struct ShapeEntry {
   struct Key {
     int type = -1;
     btVector3 scaling{1, 1, 1};
-    btVector3 size{0, 0, 0};    // box half extents, plane normal, or a hull's first point
-    double extra = 0.0;         // plane constant, or a hull's point count
+    btVector3 size{0, 0, 0};  // box half extents, plane normal, or a hull's first point
+    double extra = 0.0;       // plane constant, or a hull's point count
     const void* points = nullptr;
     bool operator==(const Key& o) const {
-      return type == o.type && scaling == o.scaling && size == o.size && extra == o.extra && points == o.points;
+      return type == o.type && scaling == o.scaling && size == o.size && extra == o.extra &&
+             points == o.points;
     }
   } key;
   // Bullet's detectors inflate hulls by their margin; the margin rule says it does not count,
@@ -153,7 +154,8 @@ class ContactWorldImpl : public ContactWorld {
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
   BodyModel pairModel(const btCollisionObject* a, const btCollisionObject* b) const;
-  PairKind pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b, int typeB) const;
+  PairKind pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b,
+                    int typeB) const;
   btCollisionAlgorithmCreateFunc* defaultCreateFunc(int type0, int type1) const;
   PairSlot* newSlot();
   void freeSlot(PairSlot* slot);
@@ -174,8 +176,8 @@ class ContactWorldImpl : public ContactWorld {
   void pairPenetration(const PairRecord& r);
   void mprContact(const PairRecord& r, Contact3& c) const;
   void pairPenetrationMpr(const PairRecord& r, const Contact3& c);
-  void penetrationPoint(const PairRecord& r, const BodyMotion& mA, const BodyMotion& mB, double mEff,
-                        const Vec3& x, const Vec3& n, double d);
+  void penetrationPoint(const PairRecord& r, const BodyMotion& mA, const BodyMotion& mB,
+                        double mEff, const Vec3& x, const Vec3& n, double d);
   void addWrench(btCollisionObject* body, const Vec3& F, const Vec3& T_aboutOrigin);
   void accumulateLedger();
 
@@ -216,7 +218,7 @@ class ContactWorldImpl : public ContactWorld {
     Dissipative damping, friction;
     double powerDamping, powerFriction;  // at the step's initial velocities
   };
-  double m_dissipatedDamping = 0.0;   // running totals, through the last completed step
+  double m_dissipatedDamping = 0.0;  // running totals, through the last completed step
   double m_dissipatedFriction = 0.0;
   std::vector<Taken> m_taken;
   std::vector<Contact3> m_contacts;  // this step's conservative contacts, by record

@@ -281,9 +281,15 @@ btCollisionShape* Runner::pieceShape(const Piece& p, const Pose3& X_SP) {
         const bullet_ext::SmoothShape& k = p.smooth;
         const double r = k.radii.x(), h = k.halfHeight;
         switch (k.kind) {
-          case bullet_ext::SmoothShapeKind::Cylinder: round = new btCylinderShapeZ(btVector3(r, r, h)); break;
-          case bullet_ext::SmoothShapeKind::Capsule: round = new btCapsuleShapeZ(r, 2 * h); break;
-          case bullet_ext::SmoothShapeKind::Cone: round = new btConeShapeZ(r, 2 * h); break;
+          case bullet_ext::SmoothShapeKind::Cylinder:
+            round = new btCylinderShapeZ(btVector3(r, r, h));
+            break;
+          case bullet_ext::SmoothShapeKind::Capsule:
+            round = new btCapsuleShapeZ(r, 2 * h);
+            break;
+          case bullet_ext::SmoothShapeKind::Cone:
+            round = new btConeShapeZ(r, 2 * h);
+            break;
           default: {
             const btVector3 centre(0, 0, 0);
             const btScalar one = 1.0;
@@ -325,7 +331,8 @@ void Runner::addBody(const BodySpec& spec) {
     // Bullet centres the terrain on its bounding box: the body frame's z = mid-height goes
     // to the shape's origin.
     const auto [lo, hi] = std::minmax_element(spec.heights.begin(), spec.heights.end());
-    auto* terrain = new btHeightfieldTerrainShape(spec.columns, spec.rows, spec.heights.data(), *lo, *hi, 2, false);
+    auto* terrain = new btHeightfieldTerrainShape(spec.columns, spec.rows, spec.heights.data(), *lo,
+                                                  *hi, 2, false);
     terrain->setLocalScaling(btVector3(spec.spacing.x(), spec.spacing.y(), 1));
     shape = own(terrain);
     b.X_UC = Pose3(Mat3::Identity(), Vec3(0, 0, 0.5 * (*lo + *hi)));
@@ -352,12 +359,15 @@ void Runner::addBody(const BodySpec& spec) {
       const PrincipalFrame f = principalFrame(polyhedronMoments(piece.hull), spec.mass);
       b.X_UC = f.X_UC;
       inertia = toBullet(f.moments);
-    } else if (b.dynamic && (piece.kind == Piece::Kind::Sphere || piece.kind == Piece::Kind::Smooth)) {
+    } else if (b.dynamic &&
+               (piece.kind == Piece::Kind::Sphere || piece.kind == Piece::Kind::Smooth)) {
       // Spheres, bodies of revolution about z and ellipsoids: the body's own axes are
       // principal; only the centre of mass may lie off the origin (a cone's, at z = -h/2).
       const SolidMoments m = pieceMoments(piece);
       const Mat3 J = inertiaTensor(m, spec.mass);
-      const double size = piece.kind == Piece::Kind::Sphere ? piece.radius : bullet_ext::smoothShapeSize(piece.smooth);
+      const double size = piece.kind == Piece::Kind::Sphere
+                              ? piece.radius
+                              : bullet_ext::smoothShapeSize(piece.smooth);
       b.X_UC = Pose3(Mat3::Identity(), m.centroid.norm() > 1e-9 * size ? m.centroid : Vec3::Zero());
       inertia = btVector3(J(0, 0), J(1, 1), J(2, 2));
     } else if (b.dynamic && piece.kind == Piece::Kind::Polygon) {
@@ -409,7 +419,8 @@ void Runner::build() {
     bullet_ext::WorldContactDef def = bullet_ext::defaultWorldContactDef();
     def.method = c.method == Method::Volume ? bullet_ext::ContactMethod::Volume
                                             : bullet_ext::ContactMethod::Penetration;
-    if (c.method == Method::PenetrationMpr) def.penetrationDetector = bullet_ext::PenetrationDetector::Mpr;
+    if (c.method == Method::PenetrationMpr)
+      def.penetrationDetector = bullet_ext::PenetrationDetector::Mpr;
     def.potential = c.potential;
     def.restitution = c.restitution;
     def.friction = c.friction;
@@ -554,10 +565,9 @@ void Runner::writeRow(Row r) {
                 "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%."
                 "17g,%.17g,%."
                 "17g,%.17g\n",
-                r.step, r.time, r.kinetic, r.gravity, r.contact,
-                r.dissipated, r.total, r.contacts, r.p.x(), r.p.y(), r.p.z(), r.L.x(), r.L.y(),
-                r.L.z(), r.dissipatedDamping, r.dissipatedFriction, r.maxOverlapRatio,
-                r.criticalDt);
+                r.step, r.time, r.kinetic, r.gravity, r.contact, r.dissipated, r.total, r.contacts,
+                r.p.x(), r.p.y(), r.p.z(), r.L.x(), r.L.y(), r.L.z(), r.dissipatedDamping,
+                r.dissipatedFriction, r.maxOverlapRatio, r.criticalDt);
   m_csv << line;
 }
 
@@ -759,9 +769,10 @@ RunResult Runner::run() {
                        "restoring force there (reduce dt or stiffen the contact)");
   }
   if (m_maxOverlap > kDeepOverlapRatio) {
-    warnings.push_back("step " + std::to_string(m_maxOverlapStep) + ": an overlap reached " + fmt(m_maxOverlap, 3) +
-                       " of the smaller body's volume (above " + fmt(kDeepOverlapRatio) +
-                       "): contacts this deep are outside the small-overlap regime; stiffen the contact (kn)");
+    warnings.push_back(
+        "step " + std::to_string(m_maxOverlapStep) + ": an overlap reached " +
+        fmt(m_maxOverlap, 3) + " of the smaller body's volume (above " + fmt(kDeepOverlapRatio) +
+        "): contacts this deep are outside the small-overlap regime; stiffen the contact (kn)");
   }
   if (m_blewUp) warnings.push_back(m_blowUpWarning);
   if (m_csv.is_open() && !m_csv) warnings.push_back("--out " + m_opt.csvPath + ": writing failed");

@@ -1,8 +1,6 @@
 // Parsing and validating a scene file: every message starts with the field's path.
 #include "scene.h"
 
-#include "json_text.h"
-
 #include <bullet_ext/obj_file.h>
 #include <bullet_ext/world.h>
 
@@ -10,6 +8,8 @@
 #include <initializer_list>
 #include <map>
 #include <sstream>
+
+#include "json_text.h"
 
 namespace run_scene {
 namespace {
@@ -142,8 +142,8 @@ Piece hullPiece(const json& j, const std::string& path, std::vector<std::string>
   p.kind = Piece::Kind::Hull;
   const std::string vpath = join(path, "vertices");
   const auto pts =
-      points<3>(requireKey(j, "vertices", path, "a hull's points [x, y, z] in the body frame"), vpath,
-                "[x, y, z]", 4);
+      points<3>(requireKey(j, "vertices", path, "a hull's points [x, y, z] in the body frame"),
+                vpath, "[x, y, z]", 4);
   p.hull = bullet_ext::makeConvexHull(pts, vpath);
   const std::size_t used = p.hull.vertices.size();
   if (used < pts.size()) {
@@ -157,31 +157,35 @@ Piece hullPiece(const json& j, const std::string& path, std::vector<std::string>
 }
 
 const char* kShapes3 =
-    "\"box\", \"hull\", \"sphere\", \"cylinder\", \"capsule\", \"cone\", \"ellipsoid\", \"compound\", "
+    "\"box\", \"hull\", \"sphere\", \"cylinder\", \"capsule\", \"cone\", \"ellipsoid\", "
+    "\"compound\", "
     "\"mesh\", \"heightfield\" or \"plane\"";
 
 // Sphere and the tessellated smooth shapes (axis along the body's z).
 bool roundShape(const std::string& shape) {
-  return shape == "sphere" || shape == "cylinder" || shape == "capsule" || shape == "cone" || shape == "ellipsoid";
+  return shape == "sphere" || shape == "cylinder" || shape == "capsule" || shape == "cone" ||
+         shape == "ellipsoid";
 }
 Piece roundPiece(const json& j, const std::string& path, const std::string& shape) {
   Piece p;
   if (shape == "sphere") {
     p.kind = Piece::Kind::Sphere;
-    p.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), join(path, "radius"), " (metres)");
+    p.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), join(path, "radius"),
+                        " (metres)");
     return p;
   }
   p.kind = Piece::Kind::Smooth;
   if (shape == "ellipsoid") {
-    const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"), join(path, "radii"),
-                          "[a, b, c]", true);
+    const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"),
+                          join(path, "radii"), "[a, b, c]", true);
     p.smooth = bullet_ext::ellipsoidShape(r);
   } else {
-    const double r = positive(requireKey(j, "radius", path, "the radius"), join(path, "radius"), " (metres)");
+    const double r =
+        positive(requireKey(j, "radius", path, "the radius"), join(path, "radius"), " (metres)");
     const double h =
-        positive(requireKey(j, "half_height", path, "the half height along the body's z"), join(path, "half_height"),
-                 " (metres)");
-    p.smooth = shape == "cylinder" ? bullet_ext::cylinderShape(r, h)
+        positive(requireKey(j, "half_height", path, "the half height along the body's z"),
+                 join(path, "half_height"), " (metres)");
+    p.smooth = shape == "cylinder"  ? bullet_ext::cylinderShape(r, h)
                : shape == "capsule" ? bullet_ext::capsuleShape(r, h)
                                     : bullet_ext::coneShape(r, h);
   }
@@ -227,40 +231,51 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   if (shape == "mesh" || shape == "heightfield") {
     // Static environments: the solid a closed mesh bounds, or the region below a height field.
     if (const json* m = findKey(j, "mass"); m && number(*m, join(path, "mass")) != 0.0) {
-      fail(join(path, "mass"), "a \"" + shape + "\" is a static environment: its mass must be 0 (or absent)");
+      fail(join(path, "mass"),
+           "a \"" + shape + "\" is a static environment: its mass must be 0 (or absent)");
     }
     if (shape == "mesh") {
       b.shape = BodySpec::Shape::Mesh;
-      const json& f = requireKey(j, "file", path, "the OBJ file of the mesh, relative to the scene file");
+      const json& f =
+          requireKey(j, "file", path, "the OBJ file of the mesh, relative to the scene file");
       if (!f.is_string()) fail(join(path, "file"), "expected a file name, got " + show(f));
       std::string file = f.get<std::string>();
       if (!file.empty() && file[0] != '/') file = baseDir + "/" + file;
       b.mesh = bullet_ext::readObjFile(file);
       // The solid must build (closed, manifold, no zero-area triangle; or a height field).
-      bullet_ext::makeMeshSolid(b.mesh, bullet_ext::defaultMeshSolidDef(), join(path, "file") + " (" + file + ")");
-      warnUnknownKeys(j, {"id", "shape", "file", "mass", "position", "orientation", "material"}, path, context,
-                      warnings);
+      bullet_ext::makeMeshSolid(b.mesh, bullet_ext::defaultMeshSolidDef(),
+                                join(path, "file") + " (" + file + ")");
+      warnUnknownKeys(j, {"id", "shape", "file", "mass", "position", "orientation", "material"},
+                      path, context, warnings);
     } else {
       b.shape = BodySpec::Shape::HeightField;
       const std::string hpath = join(path, "heights");
-      const json& h = requireKey(j, "heights", path, "the rows of heights [[z, ...], ...], rows along y");
-      if (!h.is_array() || h.size() < 2) fail(hpath, "expected at least 2 rows of heights, got " + show(h));
+      const json& h =
+          requireKey(j, "heights", path, "the rows of heights [[z, ...], ...], rows along y");
+      if (!h.is_array() || h.size() < 2)
+        fail(hpath, "expected at least 2 rows of heights, got " + show(h));
       for (std::size_t r = 0; r < h.size(); ++r) {
         const std::string rp = index(hpath, r);
-        if (!h[r].is_array() || h[r].size() < 2) fail(rp, "expected a row of at least 2 heights, got " + show(h[r]));
+        if (!h[r].is_array() || h[r].size() < 2)
+          fail(rp, "expected a row of at least 2 heights, got " + show(h[r]));
         if (r > 0 && h[r].size() != h[0].size()) {
-          fail(rp, "has " + std::to_string(h[r].size()) + " heights, row 0 has " + std::to_string(h[0].size()));
+          fail(rp, "has " + std::to_string(h[r].size()) + " heights, row 0 has " +
+                       std::to_string(h[0].size()));
         }
-        for (std::size_t c = 0; c < h[r].size(); ++c) b.heights.push_back(number(h[r][c], index(rp, c)));
+        for (std::size_t c = 0; c < h[r].size(); ++c)
+          b.heights.push_back(number(h[r][c], index(rp, c)));
       }
       b.rows = static_cast<int>(h.size());
       b.columns = static_cast<int>(h[0].size());
-      if (const json* sp = findKey(j, "spacing")) b.spacing = vec<2>(*sp, join(path, "spacing"), "[dx, dy]", true);
-      warnUnknownKeys(j, {"id", "shape", "heights", "spacing", "mass", "position", "orientation", "material"}, path,
-                      context, warnings);
+      if (const json* sp = findKey(j, "spacing"))
+        b.spacing = vec<2>(*sp, join(path, "spacing"), "[dx, dy]", true);
+      warnUnknownKeys(
+          j, {"id", "shape", "heights", "spacing", "mass", "position", "orientation", "material"},
+          path, context, warnings);
     }
     Vec3 pos = Vec3::Zero();
-    if (const json* pj = findKey(j, "position")) pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
+    if (const json* pj = findKey(j, "position"))
+      pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
     Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
     if (const json* oj = findKey(j, "orientation")) q = quaternion(*oj, join(path, "orientation"));
     b.X_WU = Pose3(q, pos);
@@ -271,16 +286,19 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
     b.shape = shape == "sphere" ? BodySpec::Shape::Sphere : BodySpec::Shape::Smooth;
     b.pieces.push_back(roundPiece(j, path, shape));
     if (shape == "sphere") {
-      warnUnknownKeys(j, {"id", "shape", "radius", "mass", "position", "orientation", "linear_velocity",
-                          "angular_velocity", "material"},
+      warnUnknownKeys(j,
+                      {"id", "shape", "radius", "mass", "position", "orientation",
+                       "linear_velocity", "angular_velocity", "material"},
                       path, context, warnings);
     } else if (shape == "ellipsoid") {
-      warnUnknownKeys(j, {"id", "shape", "radii", "margin", "mass", "position", "orientation", "linear_velocity",
-                          "angular_velocity", "material"},
+      warnUnknownKeys(j,
+                      {"id", "shape", "radii", "margin", "mass", "position", "orientation",
+                       "linear_velocity", "angular_velocity", "material"},
                       path, context, warnings);
     } else {
-      warnUnknownKeys(j, {"id", "shape", "radius", "half_height", "margin", "mass", "position", "orientation",
-                          "linear_velocity", "angular_velocity", "material"},
+      warnUnknownKeys(j,
+                      {"id", "shape", "radius", "half_height", "margin", "mass", "position",
+                       "orientation", "linear_velocity", "angular_velocity", "material"},
                       path, context, warnings);
     }
   }
@@ -322,8 +340,8 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   } else if (shape == "compound") {
     b.shape = BodySpec::Shape::Compound;
     const std::string cpath = join(path, "children");
-    const json& children = requireKey(j, "children", path,
-                                   "the compound's pieces [{\"shape\": \"box\" or \"hull\", ...}]");
+    const json& children = requireKey(
+        j, "children", path, "the compound's pieces [{\"shape\": \"box\" or \"hull\", ...}]");
     if (!children.is_array() || children.empty()) {
       fail(cpath,
            "expected a non-empty array of pieces {\"shape\": \"box\" or \"hull\", ...}, got " +
@@ -350,7 +368,8 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
              "unknown piece shape " + show(s) + " (a compound's pieces are \"box\" or \"hull\")");
       }
       Vec3 pos = Vec3::Zero();
-      if (const json* pj = findKey(c, "position")) pos = vec<3>(*pj, join(p, "position"), "[x, y, z]");
+      if (const json* pj = findKey(c, "position"))
+        pos = vec<3>(*pj, join(p, "position"), "[x, y, z]");
       Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
       if (const json* oj = findKey(c, "orientation")) q = quaternion(*oj, join(p, "orientation"));
       piece.X_UP = Pose3(q, pos);
@@ -366,7 +385,8 @@ BodySpec parseBody3(const json& j, const std::string& path, const std::string& s
   }
   b.mass = parseMass(j, path);
   Vec3 pos = Vec3::Zero();
-  if (const json* pj = findKey(j, "position")) pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
+  if (const json* pj = findKey(j, "position"))
+    pos = vec<3>(*pj, join(path, "position"), "[x, y, z]");
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
   if (const json* oj = findKey(j, "orientation")) q = quaternion(*oj, join(path, "orientation"));
   b.X_WU = Pose3(q, pos);
@@ -398,7 +418,7 @@ BodySpec parseBody2(const json& j, const std::string& path, const std::string& s
   const std::string vpath = join(path, "vertices");
   const auto pts =
       points<2>(requireKey(j, "vertices", path,
-                        "a polygon's corners [x, y], counter-clockwise, in the body frame"),
+                           "a polygon's corners [x, y], counter-clockwise, in the body frame"),
                 vpath, "[x, y]", 3);
   p.polygon = bullet_ext::makePolygon(pts, vpath);
   p.margin = margin(j, path);
@@ -441,7 +461,8 @@ BodySpec parseBody(const json& j, std::size_t i, int dimension, std::vector<std:
          std::string("expected a string, one of ") + shapes + ", got " + show(shape));
   }
   const std::string s = shape.get<std::string>();
-  BodySpec b = dimension == 3 ? parseBody3(j, path, s, warnings, baseDir) : parseBody2(j, path, s, warnings);
+  BodySpec b =
+      dimension == 3 ? parseBody3(j, path, s, warnings, baseDir) : parseBody2(j, path, s, warnings);
   b.id = i;
   if (const json* id = findKey(j, "id")) {
     if (id->is_string()) {
@@ -500,7 +521,8 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   if (const json* m = findKey(*cj, "method")) {
     if (!m->is_string()) {
       fail("contact.method",
-           "expected a string (\"volume\", \"bullet\", \"penetration\" or \"penetration_mpr\"), got " +
+           "expected a string (\"volume\", \"bullet\", \"penetration\" or \"penetration_mpr\"), "
+           "got " +
                show(*m));
     }
     c.method = parseMethod(m->get<std::string>(), "contact.method");
@@ -634,7 +656,8 @@ Scene parseScene(const json& doc, const std::string& baseDir) {
     scene.outputEvery = positiveInteger(*o, "output_every");
   if (const json* sl = findKey(doc, "sleeping")) scene.sleeping = boolean(*sl, "sleeping");
   if (scene.dimension == 3) {
-    if (const json* g = findKey(doc, "gravity")) scene.gravity = vec<3>(*g, "gravity", "[gx, gy, gz]");
+    if (const json* g = findKey(doc, "gravity"))
+      scene.gravity = vec<3>(*g, "gravity", "[gx, gy, gz]");
   } else {
     scene.gravity = Vec3(0, -9.81, 0);
     if (const json* g = findKey(doc, "gravity")) {

@@ -6,10 +6,10 @@
 #pragma once
 
 #include <bullet_ext/math.h>
+#include <bullet_ext/mesh_solid.h>
 #include <bullet_ext/polygon.h>
 #include <bullet_ext/polyhedron.h>
 #include <bullet_ext/potential.h>
-#include <bullet_ext/mesh_solid.h>
 #include <bullet_ext/tessellation.h>
 
 #include <nlohmann/json.hpp>
@@ -49,12 +49,22 @@ struct Piece {
 struct BodySpec {
   nlohmann::ordered_json id;  // as given (string or number), or the index
   std::string path;           // "bodies[i]"
-  enum class Shape { Box, Hull, Compound, Plane, Polygon, Sphere, Smooth, Mesh, HeightField } shape = Shape::Box;
-  bullet_ext::TriangleMesh mesh;     // mesh: the OBJ file's triangles, body frame (static only)
-  std::vector<double> heights;       // height field: row-major, rows along y, columns along x
+  enum class Shape {
+    Box,
+    Hull,
+    Compound,
+    Plane,
+    Polygon,
+    Sphere,
+    Smooth,
+    Mesh,
+    HeightField
+  } shape = Shape::Box;
+  bullet_ext::TriangleMesh mesh;  // mesh: the OBJ file's triangles, body frame (static only)
+  std::vector<double> heights;    // height field: row-major, rows along y, columns along x
   int columns = 0, rows = 0;
-  Vec2 spacing = Vec2::Ones();       // grid spacing along x and y; the grid is centred on the origin
-  std::vector<Piece> pieces;         // one for box, hull, polygon; the children for compound
+  Vec2 spacing = Vec2::Ones();  // grid spacing along x and y; the grid is centred on the origin
+  std::vector<Piece> pieces;    // one for box, hull, polygon; the children for compound
   Vec3 planeNormal = Vec3::UnitZ();  // plane: unit normal, solid n·x ≤ planeConstant
   double planeConstant = 0.0;
   double mass = 0.0;       // 0: static

@@ -16,11 +16,11 @@
 // point on ∂O, so shallow overlaps keep their relative precision. Steps:
 //   1-2. early-out: bounding spheres, then the 15-axis test of the bounding boxes;
 //   3. which faces can take part. For boxes and small bodies, a face whose plane no vertex of
-//      the other body crosses cannot meet it. Two boxes (makeBox) are clipped in each other's frame, where a plane
-//      distance is one subtraction. Bodies of at most 64 faces test every face plane against
-//      every vertex of the other body (a separating-plane early-out whose outcome also says
-//      which planes can cut which face), and when A and B meet only the planes of faces that
-//      meet the other body can cut it: A's faces are clipped by B's faces near A (with a
+//      the other body crosses cannot meet it. Two boxes (makeBox) are clipped in each other's
+//      frame, where a plane distance is one subtraction. Bodies of at most 64 faces test every face
+//      plane against every vertex of the other body (a separating-plane early-out whose outcome
+//      also says which planes can cut which face), and when A and B meet only the planes of faces
+//      that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
 //      margin), B's by A's faces that kept a polygon, and the centroid of O strictly inside
 //      both bodies is the witness that they meet (failing it, every face is clipped by every
 //      plane its vertices lie outside of). Larger bodies use locality: for a convex
@@ -74,14 +74,14 @@ struct OverlapQuery3 {
 
 struct Overlap3 {
   bool overlapping = false;
-  bool contained = false;       // ∂O lies wholly on one body (edge case 3)
+  bool contained = false;  // ∂O lies wholly on one body (edge case 3)
   double volume = 0.0;
-  Vec3 p_AC_A = Vec3::Zero();   // centroid of O, in A
-  Vec3 S_A = Vec3::Zero();      // area vector of G_A, in A
-  Vec3 S_B = Vec3::Zero();      // area vector of G_B, in A
-  Vec3 M_A = Vec3::Zero();      // moment of G_A about A's origin, in A
-  Vec3 M_B = Vec3::Zero();      // moment of G_B about A's origin, in A
-  double area_A = 0.0;          // scalar areas of G_A and G_B
+  Vec3 p_AC_A = Vec3::Zero();  // centroid of O, in A
+  Vec3 S_A = Vec3::Zero();     // area vector of G_A, in A
+  Vec3 S_B = Vec3::Zero();     // area vector of G_B, in A
+  Vec3 M_A = Vec3::Zero();     // moment of G_A about A's origin, in A
+  Vec3 M_B = Vec3::Zero();     // moment of G_B about A's origin, in A
+  double area_A = 0.0;         // scalar areas of G_A and G_B
   double area_B = 0.0;
 };
 

@@ -142,19 +142,19 @@ void validateWorldContactDef(const WorldContactDef& def);
 // The state of energy at the start of the last step (positions and velocities of that step).
 struct EnergyLedger {
   double kinetic = 0.0;
-  double potentialGravity = 0.0;   // -Σ m g·x
-  double potentialContact = 0.0;   // Σ φ(V) + tangential springs
-  double dissipated = 0.0;         // by damping and friction, accumulated since install
+  double potentialGravity = 0.0;  // -Σ m g·x
+  double potentialContact = 0.0;  // Σ φ(V) + tangential springs
+  double dissipated = 0.0;        // by damping and friction, accumulated since install
   double dissipatedDamping = 0.0;
   double dissipatedFriction = 0.0;
   double total() const { return kinetic + potentialGravity + potentialContact + dissipated; }
-  int contacts = 0;                // active pairs
-  double maxOverlapRatio = 0.0;    // largest V / min(V_A, V_B)
+  int contacts = 0;                  // active pairs
+  double maxOverlapRatio = 0.0;      // largest V / min(V_A, V_B)
   double maxStiffnessPerMass = 0.0;  // largest k_eff / m_eff seen this step
   double criticalTimeStep = 0.0;     // 2 / sqrt(maxStiffnessPerMass); 0 when no contact
-  int containedPairs = 0;          // one body wholly inside another: no restoring force
-  long step = 0;                   // steps (substeps) taken since install
-  double stageSeconds = 0.0;       // wall time of the last force stage (all overlap kernels)
+  int containedPairs = 0;            // one body wholly inside another: no restoring force
+  long step = 0;                     // steps (substeps) taken since install
+  double stageSeconds = 0.0;         // wall time of the last force stage (all overlap kernels)
 };
 
 // One active contact of the last step, for inspection.
