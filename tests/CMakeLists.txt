@@ -24,6 +24,7 @@ bullet_ext_test(test_sphere)
 bullet_ext_test(test_tessellation)
 bullet_ext_test(test_mesh_solid)
 bullet_ext_test(test_world_shapes)
+bullet_ext_test(test_world_patches)
 
 # Independent geometry oracle: qhull's halfspace intersection.
 find_package(Qhull REQUIRED)

@@ -1,6 +1,7 @@
 // The 3D overlap kernel: analytic volumes, gradients of V against the area vectors,
 // closure, swap symmetry, rigid-motion invariance and the numbered edge cases of overlap3d.h.
 #include <bullet_ext/overlap3d.h>
+#include <bullet_ext/tessellation.h>
 #include <gtest/gtest.h>
 
 #include "../bullet_ext/src/overlap3d_paths.h"
@@ -514,6 +515,21 @@ void expectMatchesReference(const ConvexPolyhedron& A, const ConvexPolyhedron& B
   }
 }
 
+// B moved out of A along the line between their centroids, from an overlapping pose (the
+// volume a fraction in `overlap` of the smaller body) in `steps` steps of `stepLength`, for
+// `trials` random poses: every step against the reference, both orders.
+void expectLeavingMatchesReference(std::mt19937& rng, const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                   std::pair<double, double> overlap, int trials, int steps, double stepLength) {
+  for (int trial = 0; trial < trials; ++trial) {
+    const Pose3 X0 = overlappingPose(rng, A, B, overlap.first, overlap.second);
+    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
+    for (int step = 0; step < steps; ++step) {
+      const Pose3 X(X0.R, X0.p + stepLength * step * u);
+      expectMatchesReference(A, B, X, "trial " + std::to_string(trial) + " step " + std::to_string(step));
+    }
+  }
+}
+
 TEST(Overlap3DLarge, CylindersAndBigHullsMatchTheUnculledReference) {
   std::mt19937 rng(64);
   const ConvexPolyhedron C1 = cylinderHull(64, 0.4, 0.3, 0.0);
@@ -575,14 +591,7 @@ TEST(Overlap3DLarge, ApproachThroughFirstTouch) {
   const ConvexPolyhedron B = cylinderHull(48, 0.4, 0.3, 0.1);
   // Five trials: with this seed the fourth meets a step where the culled pass has no witness
   // and the unculled pass decides.
-  for (int trial = 0; trial < 5; ++trial) {
-    const Pose3 X0 = overlappingPose(rng, A, B, 0.05, 0.1);
-    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
-    for (int step = 0; step < 12; ++step) {
-      const Pose3 X(X0.R, X0.p + 0.02 * step * u);
-      expectMatchesReference(A, B, X, "trial " + std::to_string(trial) + " step " + std::to_string(step));
-    }
-  }
+  expectLeavingMatchesReference(rng, A, B, {0.05, 0.1}, 5, 12, 0.02);
 }
 
 TEST(Overlap3DLarge, FiniteDifferencesOnLargeBodies) {
@@ -692,6 +701,86 @@ TEST(Overlap3DSmall, EveryInstructionSetPathGivesTheSameBits) {
   // Both overlapping and apart poses were compared.
   EXPECT_GT(overlapping, 30);
   EXPECT_LT(overlapping, 30 * 8);
+}
+
+}  // namespace
+}  // namespace bullet_ext
+
+namespace bullet_ext {
+namespace {
+
+// faceSeparation3: boxes apart along a face normal by a known gap give that gap and normal
+// (both orders, the normal from the first body to the second); over random hull pairs a
+// positive separation is never more than any vertex-to-vertex distance (it bounds the
+// distance from below) and comes only with no overlap, an overlap only with a separation of
+// zero or less, and moving both bodies rigidly changes nothing.
+TEST(FaceSeparation3, ExactForBoxesAndALowerBoundOnTheDistance) {
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.25));
+  const ConvexPolyhedron B = makeBox(Vec3(0.2, 0.3, 0.4));
+  const double gap = 0.07;
+  const Pose3 X_AB(Mat3::Identity(), Vec3(0.1, 1.0 / 3 + 0.3 + gap, -0.05));
+  const FaceSeparation3 s = faceSeparation3(A, B, X_AB);
+  EXPECT_NEAR(s.separation, gap, 1e-15);
+  expectVecNear(s.normal_A, Vec3::UnitY(), 1e-15, "normal A to B");
+  const FaceSeparation3 t = faceSeparation3(B, A, X_AB.inverse());
+  EXPECT_NEAR(t.separation, gap, 1e-15);
+  expectVecNear(t.normal_A, -Vec3::UnitY(), 1e-15, "normal B to A");
+  // B turned about y keeps its faces normal to y: the same gap.
+  const Pose3 X_turned(rotationAbout(Vec3::UnitY(), 0.3), X_AB.p);
+  EXPECT_NEAR(faceSeparation3(A, B, X_turned).separation, gap, 1e-15);
+
+  std::mt19937 rng(71);
+  int apart = 0, overlapping = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const ConvexPolyhedron P = randomHull(rng, 6 + trial % 25, Vec3(0.4, 1.0 / 3, 0.3));
+    const ConvexPolyhedron Q = randomHull(rng, 8 + trial % 17, Vec3(0.3, 0.25, 0.2));
+    const Pose3 X_PQ = randomPose(rng, 0.7);
+    const FaceSeparation3 f = faceSeparation3(P, Q, X_PQ);
+    const Overlap3 o = computeOverlap3(P, Q, X_PQ);
+    if (f.separation > 0) {
+      ++apart;
+      EXPECT_FALSE(o.overlapping) << trial;
+      double closest = 1e300;
+      for (const Vec3& p : P.vertices)
+        for (const Vec3& q : Q.vertices) closest = std::min(closest, (p - X_PQ * q).norm());
+      EXPECT_LE(f.separation, closest) << trial;
+    }
+    if (o.overlapping) {
+      ++overlapping;
+      EXPECT_LE(f.separation, 0.0) << trial;
+    }
+    EXPECT_NEAR(f.normal_A.norm(), 1.0, 1e-12) << trial;
+    // Both bodies moved together: the same separation, the normal turned with A.
+    const Pose3 X_WP = randomPose(rng, 50.0);
+    const FaceSeparation3 g = faceSeparation3(transformed(P, X_WP), transformed(Q, X_WP * X_PQ), Pose3());
+    EXPECT_NEAR(g.separation, f.separation, 1e-9) << trial;  // planes rebuilt 50 away
+    EXPECT_LE((g.normal_A - X_WP.R * f.normal_A).norm(), 1e-9) << trial;
+  }
+  EXPECT_GT(apart, 20);
+  EXPECT_GT(overlapping, 20);
+}
+
+}  // namespace
+}  // namespace bullet_ext
+
+namespace bullet_ext {
+namespace {
+
+// The large bodies' path without a witness: a culled volume above the bound that an exact
+// overlap without a centroid inside both bodies could have proves the bodies apart (step 5).
+// A tessellated cone (22 faces) moved out of a tessellated ellipsoid (703 faces) through first
+// touch, both orders, against the unculled reference, which decides; with this seed trial 27
+// step 18 takes that branch (counted by the kernel), which no other kernel test reaches.
+TEST(Overlap3DLarge, ConeLeavingAnEllipsoidThroughTheVolumeBound) {
+  std::mt19937 rng(72);
+  TessellationDef def = defaultTessellationDef();
+  def.tolerance = 5e-3;
+  const ConvexPolyhedron ellipsoid = tessellate(ellipsoidShape(Vec3(0.1, 0.07, 0.05)), def).polyhedron;
+  const ConvexPolyhedron cone = tessellate(coneShape(0.08, 0.1), def).polyhedron;
+  ASSERT_GT(ellipsoid.numFaces(), 64);
+  const long before = internal::volumeBoundApartCount();
+  expectLeavingMatchesReference(rng, ellipsoid, cone, {0.01, 0.05}, 40, 24, 0.002);
+  EXPECT_GT(internal::volumeBoundApartCount(), before) << "the volume bound was not reached";
 }
 
 }  // namespace

@@ -778,6 +778,53 @@ TEST(RunSceneContact, TessellationToleranceIsHonouredAndChecked) {
   }
 }
 
+// contact.patches reaches the contact world: a cylinder that starts pressed into the plane
+// arrives overlapping, so the world keeps its coarse polyhedron and says so in the warnings
+// (without "patches" it says nothing); bad values are refused naming the field.
+TEST(RunSceneContact, PatchesReachTheWorldAndAreChecked) {
+  const double R = 0.1, pi = std::acos(-1.0);
+  auto scene = [&](const json* patches) {
+    json s = {{"dt", 1e-5},
+              {"steps", 2},
+              {"gravity", {0, 0, 0}},
+              {"contact", {{"method", "volume"}, {"potential", {{"model", "power"}, {"kn", 1e9}, {"m", 2}}}}},
+              {"bodies",
+               {{{"id", "floor"}, {"shape", "plane"}, {"normal", {0, 0, 1}}, {"constant", 0.0}},
+                {{"id", "drum"},
+                 {"shape", "cylinder"},
+                 {"radius", R},
+                 {"half_height", 0.15},
+                 {"mass", 1.0},
+                 {"position", {0.01, -0.02, 0.99 * R}},
+                 {"orientation", {0.0, std::sin(pi / 4), 0.0, std::cos(pi / 4)}}}}}};
+    if (patches) s["contact"]["patches"] = *patches;
+    return s;
+  };
+  const json on = {{"depth", 0.02}, {"half_angle", 0.4}, {"gap", 0.01}};
+  const SceneRun with = runDoc(scene(&on));
+  EXPECT_EQ(with.status, 0) << with.err;
+  EXPECT_NE(warningsOf(with.summary).find("refined patches: a pair came within the refinement gap already overlapping"),
+            std::string::npos)
+      << with.summary.dump();
+  const SceneRun without = runDoc(scene(nullptr));
+  EXPECT_EQ(without.status, 0) << without.err;
+  EXPECT_EQ(warningsOf(without.summary), "");
+  // The coarse polyhedron served both runs: the same energy.
+  EXPECT_EQ(num(with.summary["energy_initial"]), num(without.summary["energy_initial"]));
+
+  const std::pair<json, std::string> bad[] = {
+      {json(true), "contact.patches: expected an object"},
+      {json{{"depth", 0.0}}, "contact.patches.depth: expected a number in (0, 0.5]"},
+      {json{{"half_angle", 4.0}}, "contact.patches.half_angle: expected a number of radians in [0, pi)"},
+      {json{{"gap", -1.0}}, "contact.patches.gap: expected a non-negative number"}};
+  for (const auto& [value, message] : bad) {
+    SCOPED_TRACE(value.dump());
+    const SceneRun r = runDoc(scene(&value));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Mass properties and frames: checked against closed forms through the initial energy
 

@@ -109,21 +109,48 @@ SmoothShapeInFrame smoothShapeOf(const btCollisionShape& shape) {
   return out;
 }
 
-Tessellation makeSmoothPolyhedron(const btCollisionShape& shape, const TessellationDef& def) {
+namespace {
+
+// The kernel shape of a Bullet smooth shape: one ball of a multi-sphere is the ellipsoid
+// S(c + r B), tessellated on its own grid about S c (offset).
+SmoothShapeInFrame kernelShape(const btCollisionShape& shape, Vec3& offset) {
   SmoothShapeInFrame s = smoothShapeOf(shape);
-  // One ball of a multi-sphere: an ellipsoid S(c + r B) about S c, tessellated on its grid.
-  Vec3 offset = Vec3::Zero();
+  offset = Vec3::Zero();
   if (s.shape.kind == SmoothShapeKind::MultiSphere && s.shape.centers.size() == 1) {
     const Vec3 S = s.shape.scaling;
     offset = S.cwiseProduct(s.shape.centers[0]);
     const Vec3 radii = s.shape.ballRadii[0] * S;
     s.shape = radii.maxCoeff() == radii.minCoeff() ? sphereShape(radii.x()) : ellipsoidShape(radii);
   }
-  Tessellation t = tessellate(s.shape, def);
+  return s;
+}
+
+// From the kernel's z-up frame to the shape's.
+Tessellation inShapeFrame(Tessellation t, const SmoothShapeInFrame& s, const Vec3& offset,
+                          const btCollisionShape& shape) {
   if (s.R_SK != Mat3::Identity() || offset != Vec3::Zero()) {
     t.polyhedron = moved(t.polyhedron, s.R_SK, offset, shape.getName());
   }
   return t;
+}
+
+}  // namespace
+
+Tessellation makeSmoothPolyhedron(const btCollisionShape& shape, const TessellationDef& def) {
+  Vec3 offset;
+  const SmoothShapeInFrame s = kernelShape(shape, offset);
+  return inShapeFrame(tessellate(s.shape, def), s, offset, shape);
+}
+
+Tessellation makeRefinedSmoothPolyhedron(const btCollisionShape& shape,
+                                         const TessellationDef& coarse,
+                                         const RefinementDef& patch) {
+  Vec3 offset;
+  const SmoothShapeInFrame s = kernelShape(shape, offset);
+  // The patch direction in the kernel's frame (R_SK is a rotation).
+  RefinementDef p = patch;
+  p.direction = s.R_SK.transpose() * patch.direction;
+  return inShapeFrame(tessellateRefined(s.shape, coarse, p), s, offset, shape);
 }
 
 SimplifiedHull simplifiedHull(const btConvexHullShape& hull, double tolerance) {

@@ -2,7 +2,9 @@
 #include <bullet_ext/overlap3d.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
+#include <limits>
 #include <utility>
 
 #if defined(__SSE2__)
@@ -309,6 +311,9 @@ void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, co
   integ.add(cur, n, normal, side, volume);
 }
 
+// Calls proved apart by the witness step's volume bound (internal::volumeBoundApartCount).
+std::atomic<long> gVolumeBoundApart{0};
+
 // Steps 3-5 (overlap3d.h) for large bodies: locality, clipping, integration and the witness.
 // With cull false every face of each body is clipped by every plane of the other (the reference
 // the culled pass falls back to).
@@ -418,7 +423,10 @@ Overlap3 overlapClipped(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     const Vec3 c = integ.ref + integ.firstMoment / integ.V;
     if (!proven && !(strictlyInside(A, c, tol) && strictlyInside(B, Rt * c + p_BAo, tol))) {
       const double D = 2.0 * std::min(A.size, B.size);
-      if (integ.V > 8.0 * kPi * D * D * tol) return out;
+      if (integ.V > 8.0 * kPi * D * D * tol) {
+        gVolumeBoundApart.fetch_add(1, std::memory_order_relaxed);
+        return out;
+      }
       return overlapClipped(A, B, X_AB, query, tol, s, false);
     }
   } else if (!proven &&
@@ -811,6 +819,10 @@ LargeScratch& largeScratch() {
 
 }  // namespace
 
+long internal::volumeBoundApartCount() {
+  return gVolumeBoundApart.load(std::memory_order_relaxed);
+}
+
 void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {
   gPortablePlaneMasks = path == internal::PlaneMaskPath::Portable;
 }
@@ -881,6 +893,30 @@ bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, co
     if (allOut) return true;
   }
   return false;
+}
+
+FaceSeparation3 faceSeparation3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                const Pose3& X_AB) {
+  FaceSeparation3 out;
+  out.separation = -std::numeric_limits<double>::infinity();
+  // A's planes in B's frame: n_B·x - d_B is the distance of B's point x beyond the plane.
+  const Mat3 Rt = X_AB.R.transpose();
+  for (const Plane3& pl : A.planes) {
+    const Vec3 n_B = Rt * pl.n;
+    const double d_B = pl.d - pl.n.dot(X_AB.p);
+    double lo = std::numeric_limits<double>::infinity();
+    for (const Vec3& v : B.vertices) lo = std::min(lo, n_B.dot(v) - d_B);
+    if (lo > out.separation) out = {lo, pl.n};
+  }
+  // B's planes in A's frame; the direction from A to B is minus B's outward normal.
+  for (const Plane3& pl : B.planes) {
+    const Vec3 n_A = X_AB.R * pl.n;
+    const double d_A = pl.d + n_A.dot(X_AB.p);
+    double lo = std::numeric_limits<double>::infinity();
+    for (const Vec3& v : A.vertices) lo = std::min(lo, n_A.dot(v) - d_A);
+    if (lo > out.separation) out = {lo, -n_A};
+  }
+  return out;
 }
 
 Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,

@@ -1,6 +1,7 @@
 // Test access to the 3D overlap kernel's instruction-set paths. The kernel picks the widest
 // path the processor has (AVX2, else SSE2, else scalar) once, at run time; a test can force the
-// portable path (SSE2 or scalar) to check that every path gives the same bits.
+// portable path (SSE2 or scalar) to check that every path gives the same bits. A counter
+// shows which calls took one rare branch.
 #pragma once
 
 namespace bullet_ext::internal {
@@ -9,5 +10,10 @@ enum class PlaneMaskPath { Widest, Portable };
 
 // Not for use while other threads run the kernel.
 void setPlaneMaskPath(PlaneMaskPath path);
+
+// How many calls the large bodies' path has proved apart by the volume bound of its witness
+// step (a culled volume too large to be exact without a witness) since the program started,
+// so that a test can show it reaches that branch.
+long volumeBoundApartCount();
 
 }  // namespace bullet_ext::internal

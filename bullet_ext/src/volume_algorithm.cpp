@@ -65,6 +65,7 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
   if (!sa || !sb) return;
   const btTransform& X_WA = a->getWorldTransform();
   const btTransform& X_WB = b->getWorldTransform();
+  bool refined = false;
 
   if (m_inner) {
     // Penetration method: Bullet's contact points, in a manifold only the force stage reads.
@@ -77,6 +78,15 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
       return;
     }
   } else {
+    // A pair on refined patches tests the patches' bounding spheres, which cover the coarse
+    // polyhedra as well (world.cpp, patchShapes).
+    const ShapeEntry* coarseA = sa;
+    const ShapeEntry* coarseB = sb;
+    PatchPair* patch = m_slot->patch.get();
+    if (patch && patch->state == PatchPair::State::Refined) {
+      if (patch->refinedA) sa = &patch->a;
+      if (patch->refinedB) sb = &patch->b;
+    }
     // Early-out: bounding spheres, or the sphere of A against B's plane.
     bool apart = false;
     if (sb->kind == ShapeEntry::Kind::Plane) {
@@ -96,13 +106,18 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
       apart = d.length2() >= r * r;
     }
     if (apart) {
+      // Apart with either polyhedra: the patches may be dropped or made afresh.
+      if (patch) patch->state = PatchPair::State::Coarse;
       m_world->release(m_slot);
       return;
     }
+    sa = coarseA;
+    sb = coarseB;
+    if (m_kind == PairKind::Volume) refined = m_world->patchShapes(m_slot, sa, sb, X_WA, X_WB);
   }
   m_world->record({const_cast<btCollisionObject*>(a->getCollisionObject()),
                    const_cast<btCollisionObject*>(b->getCollisionObject()), sa, sb, X_WA, X_WB,
-                   m_slot, m_kind});
+                   m_slot, m_kind, refined});
 }
 
 btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorithm(

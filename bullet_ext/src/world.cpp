@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "number_text.h"
@@ -180,6 +181,13 @@ ShapeEntry buildShape(const btCollisionShape* s, double tessellationTolerance) {
       Tessellation t = makeSmoothPolyhedron(*s, def);
       e.polyhedron = std::move(t.polyhedron);
       e.smooth = true;
+      e.refinable = s;
+      e.tolerance = t.tolerance * t.size;
+      e.segments = t.segments;
+      const SmoothShape k = smoothShapeOf(*s).shape;
+      e.curvatureRadius = smoothShapeCurvatureRadius(k);
+      e.patchInscribed = k.kind == SmoothShapeKind::Capsule ||
+                         (k.kind == SmoothShapeKind::MultiSphere && k.centers.size() > 1);
       // Bullet's cylinder, capsule and multi-sphere surfaces are the geometric ones (their
       // margins are inside); its cone is inflated by its margin, which the depths lose.
       e.skin = s->getShapeType() == CONE_SHAPE_PROXYTYPE ? s->getMargin() : 0.0;
@@ -321,6 +329,17 @@ void validateWorldContactDef(const WorldContactDef& d) {
     throw InvalidInput("def.tessellationTolerance must lie in [0, 0.5) (0: automatic), got " +
                        num(d.tessellationTolerance));
   }
+  if (!(d.patchDepth > 0.0 && d.patchDepth <= 0.5)) {
+    throw InvalidInput("def.patchDepth must lie in (0, 0.5], got " + num(d.patchDepth));
+  }
+  if (!(d.patchHalfAngle >= 0.0 && d.patchHalfAngle < 3.14159265358979323846)) {
+    throw InvalidInput("def.patchHalfAngle must lie in [0, pi) radians (0: automatic), got " +
+                       num(d.patchHalfAngle));
+  }
+  if (!(d.refinementGap >= 0.0) || !std::isfinite(d.refinementGap)) {
+    throw InvalidInput("def.refinementGap must be finite and not negative (0: automatic), got " +
+                       num(d.refinementGap));
+  }
   if (d.selection == PairSelection::Filter && !d.filter) {
     throw InvalidInput("def.selection is Filter but def.filter is empty");
   }
@@ -441,6 +460,169 @@ void ContactWorldImpl::release(PairSlot* slot) {
     m_dissipatedFriction += slot->state.springEnergy;
     slot->state = PairState();
   }
+}
+
+// Adaptive patches. The switching rule (WorldContactDef::refinePatches):
+//   - the gap is measured on the coarse polyhedra by their largest face separation, a lower
+//     bound on their distance (faceSeparation3; for a sphere, its centre's distance beyond
+//     the polyhedron's face planes less its radius; for a plane, the polyhedron's lowest
+//     vertex), so the pair is never farther than the gap when it is refined;
+//   - the patch of each refinable body is centred on that face's normal, which points from
+//     the one body to the other within a facet angle of the normal at the closest points;
+//   - a switch in either direction is made only at a step where the coarse and the refined
+//     polyhedra both have zero overlap, checked with the kernels themselves: the pair's φ is
+//     zero before and after, so the switch does no work.
+bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const ShapeEntry*& sb,
+                                   const btTransform& X_WA_bt, const btTransform& X_WB_bt) {
+  using Kind = ShapeEntry::Kind;
+  using State = PatchPair::State;
+  const bool refineA = sa->refinable != nullptr, refineB = sb->refinable != nullptr;
+  if (!m_def.refinePatches || (!refineA && !refineB)) return false;
+  // Pairs the rule serves: polyhedra and spheres, against those or a plane.
+  const bool kindsServed =
+      (sa->kind == Kind::Polyhedron || sa->kind == Kind::Sphere) &&
+      (sb->kind == Kind::Polyhedron || sb->kind == Kind::Sphere || sb->kind == Kind::Plane);
+  if (!kindsServed) return false;
+  if (!slot->patch) slot->patch = std::make_unique<PatchPair>();
+  PatchPair& p = *slot->patch;
+  // A shape rebuilt since the patches were made (its scaling or size changed): start again.
+  if (p.state != State::Coarse && (!(p.keyA == sa->key) || !(p.keyB == sb->key)))
+    p.state = State::Coarse;
+  // In contact at the last step: the patches stay, nothing to measure.
+  if (p.state == State::Refined && p.inContact) {
+    if (p.refinedA) sa = &p.a;
+    if (p.refinedB) sb = &p.b;
+    return true;
+  }
+
+  // The coarse pair's face separation and the direction from A to B, in A's frame.
+  const Pose3 X_WA = toPose(X_WA_bt), X_WB = toPose(X_WB_bt);
+  const Pose3 X_AB = relativePose(X_WA, X_WB);
+  double separation = 0.0;
+  Vec3 u_A = Vec3::UnitZ();
+  if (sb->kind == Kind::Plane) {
+    // Only A can be refined: its lowest vertex above the plane (n·x ≤ d is solid).
+    const Vec3 n_A = X_WA.R.transpose() * (X_WB.R * sb->plane.n);
+    const double d_A = sb->plane.d + (X_WB.R * sb->plane.n).dot(X_WB.p - X_WA.p);
+    separation = std::numeric_limits<double>::infinity();
+    for (const Vec3& v : sa->polyhedron.vertices)
+      separation = std::min(separation, n_A.dot(v) - d_A);
+    u_A = -n_A;
+  } else if (sa->kind == Kind::Sphere || sb->kind == Kind::Sphere) {
+    // The polyhedron's face planes against the sphere's centre.
+    const bool sphereIsA = sa->kind == Kind::Sphere;
+    const ShapeEntry& P = sphereIsA ? *sb : *sa;
+    const double r = sphereIsA ? sa->radius : sb->radius;
+    const Pose3 X_PS = sphereIsA ? X_AB.inverse() : X_AB;
+    separation = -std::numeric_limits<double>::infinity();
+    Vec3 n_P = Vec3::UnitZ();
+    for (const Plane3& pl : P.polyhedron.planes) {
+      const double s = pl.n.dot(X_PS.p) - pl.d - r;
+      if (s > separation) separation = s, n_P = pl.n;
+    }
+    u_A = sphereIsA ? Vec3(-(X_AB.R * n_P)) : n_P;
+  } else {
+    const FaceSeparation3 f = faceSeparation3(sa->polyhedron, sb->polyhedron, X_AB);
+    separation = f.separation;
+    u_A = f.normal_A;
+  }
+  const double sizeA = sa->kind == Kind::Sphere ? sa->radius : sa->polyhedron.size;
+  const double sizeB = sb->kind == Kind::Sphere  ? sb->radius
+                       : sb->kind == Kind::Plane ? sizeA
+                                                 : sb->polyhedron.size;
+  const double gap = m_def.refinementGap > 0 ? m_def.refinementGap * std::min(sizeA, sizeB)
+                                             : 4.0 * (sa->tolerance + sb->tolerance);
+
+  // Whether the pair overlaps with the given entries (the kernels decide).
+  auto overlaps = [&](const ShapeEntry* A, const ShapeEntry* B) {
+    PairRecord r{nullptr, nullptr, A, B, X_WA_bt, X_WB_bt, slot, PairKind::Volume};
+    Contact3 c;
+    double minVolume = 0.0;
+    conservativeContact(r, c, minVolume);
+    return c.active || c.contained;
+  };
+  const ShapeEntry* ra = p.refinedA ? &p.a : sa;
+  const ShapeEntry* rb = p.refinedB ? &p.b : sb;
+  switch (p.state) {
+    case State::Refined:
+      // Kept while in contact or within the gap; dropped once both pairs are apart.
+      if (separation <= gap || overlaps(ra, rb)) break;
+      p.state = State::Coarse;
+      break;
+    case State::Blocked:
+      if (separation > gap) p.state = State::Coarse;
+      break;
+    case State::Coarse: {
+      if (separation > gap) break;
+      if (separation <= 0 && overlaps(sa, sb)) {
+        p.state = State::Blocked;
+        warn(
+            "refined patches: a pair came within the refinement gap already overlapping (it "
+            "moved farther than the gap in one step); it keeps the coarse polyhedra for this "
+            "contact");
+        break;
+      }
+      // The patches, centred on the direction to the other body.
+      try {
+        TessellationDef coarse = defaultTessellationDef();
+        coarse.tolerance = m_def.tessellationTolerance;
+        auto refine = [&](const ShapeEntry& e, const Vec3& direction, ShapeEntry& out) {
+          RefinementDef patch = defaultRefinementDef();
+          patch.direction = direction;
+          patch.tolerance = tessellationTolerance(
+              0.0, m_def.patchDepth,
+              e.patchInscribed ? VertexPlacement::Inscribed : VertexPlacement::VolumePreserving);
+          if (m_def.patchHalfAngle > 0) {
+            patch.halfAngle = m_def.patchHalfAngle;
+          } else {
+            const double delta = m_def.patchDepth * e.polyhedron.size;
+            const double facet = e.segments > 0 ? 2.0 * 3.14159265358979323846 / e.segments : 0.0;
+            patch.halfAngle = std::min(3.0 * std::sqrt(2.0 * delta / e.curvatureRadius) + facet,
+                                       0.5 * 3.14159265358979323846);
+          }
+          Tessellation t = makeRefinedSmoothPolyhedron(*e.refinable, coarse, patch);
+          out = e;
+          out.polyhedron = std::move(t.polyhedron);
+          out.tolerance = t.patchTolerance * t.size;
+          // The early-out's bounding sphere covers the coarse polyhedron too, so that "apart"
+          // holds for both.
+          ConvexPolyhedron& P = out.polyhedron;
+          P.boundingRadius =
+              std::max(P.boundingRadius, (P.boundingCenter - e.polyhedron.boundingCenter).norm() +
+                                             e.polyhedron.boundingRadius);
+        };
+        p.refinedA = refineA;
+        p.refinedB = refineB;
+        if (refineA) refine(*sa, u_A, p.a);
+        if (refineB) refine(*sb, Vec3(-(X_AB.R.transpose() * u_A)), p.b);
+      } catch (const InvalidInput& e) {
+        p.state = State::Blocked;
+        p.refinedA = p.refinedB = false;
+        warn(std::string(
+                 "refined patches: no patch could be made, the pair keeps the coarse polyhedra: ") +
+             e.what());
+        break;
+      }
+      p.keyA = sa->key;
+      p.keyB = sb->key;
+      ra = p.refinedA ? &p.a : sa;
+      rb = p.refinedB ? &p.b : sb;
+      if (overlaps(ra, rb)) {
+        p.state = State::Blocked;
+        warn(
+            "refined patches: the refined polyhedra of a pair already overlapped within the "
+            "refinement gap; it keeps the coarse polyhedra for this contact (a larger "
+            "def.refinementGap avoids it)");
+        break;
+      }
+      p.state = State::Refined;
+      break;
+    }
+  }
+  if (p.state != State::Refined) return false;
+  sa = ra;
+  sb = rb;
+  return true;
 }
 
 void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material& m) {
@@ -705,8 +887,10 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c,
     minVolume = std::min(A.polyhedron.volume, B.polyhedron.volume);
   }
   // Torques about the bodies' centres (compound children sit away from them).
-  const Vec3 oA = toEigen(r.bodyA->getWorldTransform().getOrigin());
-  if (c.active) c.torque_on_A += (X_WA.p - oA).cross(c.force_on_A);
+  // (No bodies: the overlap test of the patch rule, patchShapes.)
+  if (c.active && r.bodyA)
+    c.torque_on_A +=
+        (X_WA.p - toEigen(r.bodyA->getWorldTransform().getOrigin())).cross(c.force_on_A);
 }
 
 double ContactWorldImpl::pairStiffness(const PairRecord& r, const Contact3& c) const {
@@ -720,6 +904,8 @@ double ContactWorldImpl::pairStiffness(const PairRecord& r, const Contact3& c) c
 
 void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double minVolume) {
   PairSlot& slot = *r.slot;
+  if (slot.patch) slot.patch->inContact = c.active || c.contained;
+  if (r.refined) ++m_ledger.refinedPairs;
   if (!c.active) {
     release(&slot);
     return;
@@ -764,7 +950,8 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
       warn("a body lies wholly inside another: the overlap model has no restoring force there");
     }
   }
-  m_reports.push_back({r.bodyA, r.bodyB, c.point, c.normal, w.force_on_A, c.volume, c.contained});
+  m_reports.push_back(
+      {r.bodyA, r.bodyB, c.point, c.normal, w.force_on_A, c.volume, c.contained, r.refined});
 }
 
 // The penetration baseline: F = kn d^β along Bullet's normal at each of its contact points,
@@ -934,6 +1121,7 @@ void ContactWorldImpl::computeAndApply() {
   m_ledger.maxOverlapRatio = 0.0;
   m_ledger.maxStiffnessPerMass = 0.0;
   m_ledger.containedPairs = 0;
+  m_ledger.refinedPairs = 0;
   m_reports.clear();
   m_accum.clear();
   m_taken.clear();

@@ -35,6 +35,13 @@ struct ShapeEntry {
   std::shared_ptr<const MeshSolid>
       mesh;             // static triangle mesh or height field: the solid it bounds
   bool smooth = false;  // a tessellated smooth shape (its polyhedron approximates it)
+  // A Bullet smooth shape that refined patches can be made for (def.refinePatches), with
+  // what the patch rule needs: the coarse tolerance and segments, the curvature radius.
+  const btCollisionShape* refinable = nullptr;
+  double tolerance = 0.0;  // achieved by the polyhedron, absolute (0 when exact)
+  double curvatureRadius = 0.0;
+  int segments = 0;
+  bool patchInscribed = false;  // its patches keep their vertices on the surface (tessellation.h)
   // The shape's bounding sphere in its own frame (every kind but the plane).
   Vec3 boundingCenter() const {
     if (kind == Kind::Sphere) return Vec3::Zero();
@@ -70,6 +77,18 @@ struct ShapeEntry {
   double skin = 0.0;
 };
 
+// A pair's own refined polyhedra (def.refinePatches) and where it stands in the switching
+// rule: Coarse, Refined (the refined entries serve the pair), or Blocked (the pair came
+// within the gap already overlapping, or no patch could be made: coarse until it is
+// farther apart than the gap again).
+struct PatchPair {
+  enum class State : unsigned char { Coarse, Refined, Blocked } state = State::Coarse;
+  ShapeEntry::Key keyA, keyB;  // the coarse shapes the patches were made for
+  ShapeEntry a, b;
+  bool refinedA = false, refinedB = false;
+  bool inContact = false;  // the pair overlapped at the last force stage
+};
+
 // Everything a pair keeps between steps: the friction springs, the resolved material and,
 // for the penetration method, a private manifold that no solver sees.
 struct PairSlot {
@@ -85,6 +104,7 @@ struct PairSlot {
   double energy = 0.0;
   bool live = false;
   std::unique_ptr<btPersistentManifold> manifold;  // penetration method, Bullet's detector only
+  std::unique_ptr<PatchPair> patch;                // def.refinePatches, smooth pairs only
 };
 
 // How a pair's force is computed (chosen when its algorithm is made, contact-model.md §8).
@@ -104,7 +124,8 @@ struct PairRecord {
   btTransform X_WA;  // the shapes' world poses (compound children: the child's)
   btTransform X_WB;
   PairSlot* slot;
-  PairKind kind;  // Manifold: the slot's manifold holds Bullet's contact points; Mpr: none
+  PairKind kind;         // Manifold: the slot's manifold holds Bullet's contact points; Mpr: none
+  bool refined = false;  // shapeA or shapeB is the slot's refined patch
 };
 
 class ContactWorldImpl;
@@ -161,6 +182,11 @@ class ContactWorldImpl : public ContactWorld {
   void freeSlot(PairSlot* slot);
   void record(const PairRecord& r);
   void release(PairSlot* slot);  // the pair separated: its springs let go
+  // Adaptive patches: the entries the pair uses this step (the coarse ones, or the slot's
+  // refined patches), switching by the rule of WorldContactDef::refinePatches. Returns true
+  // when a refined entry is used.
+  bool patchShapes(PairSlot* slot, const ShapeEntry*& sa, const ShapeEntry*& sb,
+                   const btTransform& X_WA, const btTransform& X_WB);
   long step() const { return m_ledger.step; }
   btConvexPenetrationDepthSolver* penetrationSolver() { return &m_epa; }
 

@@ -25,7 +25,8 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
    "contact": {"method": "volume", "potential": {"model": "power", "kn": 6e8, "m": 2},
                "restitution": 1.0, "friction": 0.0, "patch_damping": true,
                "tangential_stiffness_ratio": 0.2857, "safe_time_step_fraction": 0.3,
-               "tessellation_tolerance": 0, "penetration": {"kn": 1e7, "exponent": 1}},
+               "tessellation_tolerance": 0, "patches": {"depth": 0.01, "half_angle": 0, "gap": 0},
+               "penetration": {"kn": 1e7, "exponent": 1}},
    "bodies": [BODY, ...]}
   Every field but "bodies" is optional; the defaults are those shown, except kn = 1e9,
   steps = 10000 and, in 2D, gravity [0, -9.81]. substeps > 1 steps Bullet with
@@ -43,6 +44,13 @@ constexpr const char* kFooter = R"(SCENE FILE (JSON; "-" reads standard input)
   tessellated once for the volume model and penetration_mpr (spheres stay exact): the
   largest distance between the surface and its polyhedron, relative to the shape's size;
   0 chooses it from the expected overlap depth.
+  patches (off unless given): each pair of those shapes gets its own polyhedra, refined
+  about the direction of the other body, when the pair comes within "gap" (relative to
+  the smaller size; 0: four times the pair's coarse tolerances) without overlapping, and
+  the coarse ones back when it is farther apart again; the switches happen at zero
+  overlap only, so they do no work. depth: the expected overlap depth in the patch,
+  relative to the size (sets the patch's tolerance); half_angle: the patch's half angle
+  in radians (0: from depth and the curvature).
 
   3D BODY (fields as in contact_probe; vertices and children in the body frame):
     {"id": "a", "shape": "box", "half_extents": [hx, hy, hz], "mass": 1.0,

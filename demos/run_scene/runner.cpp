@@ -430,6 +430,10 @@ void Runner::build() {
     def.penetrationExponent = c.penetrationExponent;
     def.safeTimeStepFraction = c.safeTimeStepFraction;
     def.tessellationTolerance = c.tessellationTolerance;
+    def.refinePatches = c.refinePatches;
+    def.patchDepth = c.patchDepth;
+    def.patchHalfAngle = c.patchHalfAngle;
+    def.refinementGap = c.refinementGap;
     def.computeEnergy = true;
     try {
       m_contact = bullet_ext::install(m_world, def);

@@ -514,6 +514,9 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   c.penetrationExponent = d.penetrationExponent;
   c.safeTimeStepFraction = d.safeTimeStepFraction;
   c.tessellationTolerance = d.tessellationTolerance;
+  c.patchDepth = d.patchDepth;
+  c.patchHalfAngle = d.patchHalfAngle;
+  c.refinementGap = d.refinementGap;
   if (cj == nullptr) return c;
   const std::string path = "contact";
   requireObject(*cj, path,
@@ -550,6 +553,29 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
     if (!(c.tessellationTolerance >= 0 && c.tessellationTolerance < 0.5))
       fail("contact.tessellation_tolerance", "expected " + what + ", got " + show(*t));
   }
+  if (const json* pt = findKey(*cj, "patches")) {
+    const std::string pp = "contact.patches";
+    requireObject(*pt, pp, "an object {\"depth\", \"half_angle\", \"gap\"}");
+    c.refinePatches = true;
+    if (const json* v = findKey(*pt, "depth")) {
+      c.patchDepth =
+          number(*v, pp + ".depth", "a number in (0, 0.5] (relative to the shape's size)");
+      if (!(c.patchDepth > 0 && c.patchDepth <= 0.5))
+        fail(pp + ".depth",
+             "expected a number in (0, 0.5] (relative to the shape's size), got " + show(*v));
+    }
+    if (const json* v = findKey(*pt, "half_angle")) {
+      c.patchHalfAngle =
+          number(*v, pp + ".half_angle", "a number of radians in [0, pi) (0: automatic)");
+      if (!(c.patchHalfAngle >= 0 && c.patchHalfAngle < 3.14159265358979323846))
+        fail(pp + ".half_angle",
+             "expected a number of radians in [0, pi) (0: automatic), got " + show(*v));
+    }
+    if (const json* v = findKey(*pt, "gap"))
+      c.refinementGap = nonNegative(
+          *v, pp + ".gap", "a non-negative number (relative to the smaller size; 0: automatic)");
+    warnUnknownKeys(*pt, {"depth", "half_angle", "gap"}, pp, "the patches", warnings);
+  }
   if (const json* pen = findKey(*cj, "penetration")) {
     const std::string pp = "contact.penetration";
     requireObject(*pen, pp, "an object {\"kn\", \"exponent\"}");
@@ -569,7 +595,7 @@ ContactSpec parseContact(const json* cj, long long& substeps, bool& substepsGive
   warnUnknownKeys(*cj,
                   {"method", "potential", "restitution", "friction", "patch_damping",
                    "tangential_stiffness_ratio", "penetration", "substeps",
-                   "safe_time_step_fraction", "tessellation_tolerance"},
+                   "safe_time_step_fraction", "tessellation_tolerance", "patches"},
                   path, "the contact", warnings);
   return c;
 }

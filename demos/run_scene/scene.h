@@ -89,6 +89,11 @@ struct ContactSpec {
   // Smooth shapes' tessellation (WorldContactDef::tessellationTolerance): the largest
   // surface-to-polyhedron distance relative to the shape's size, in [0, 0.5); 0: automatic.
   double tessellationTolerance = 0.0;
+  // Adaptive patches (WorldContactDef::refinePatches), on when "patches" is given.
+  bool refinePatches = false;
+  double patchDepth = 0.01;
+  double patchHalfAngle = 0.0;
+  double refinementGap = 0.0;
 };
 
 struct Scene {

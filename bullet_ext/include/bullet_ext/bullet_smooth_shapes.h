@@ -48,6 +48,12 @@ SmoothShapeInFrame smoothShapeOf(const btCollisionShape& shape);  // throws Inva
 Tessellation makeSmoothPolyhedron(const btCollisionShape& shape,
                                   const TessellationDef& def = defaultTessellationDef());
 
+// The tessellation refined in a patch about patch.direction, given in the shape's frame
+// (tessellateRefined; throws InvalidInput). The coarse part is that of makeSmoothPolyhedron
+// with the same coarse definition.
+Tessellation makeRefinedSmoothPolyhedron(const btCollisionShape& shape,
+                                         const TessellationDef& coarse, const RefinementDef& patch);
+
 // The hull of the shape's scaled points, simplified to fit the capacity when it does not:
 // points are added farthest first (from the hull of those already taken) until every point
 // lies within tolerance · size of the hull, or the capacity would be exceeded (InvalidInput

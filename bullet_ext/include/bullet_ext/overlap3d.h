@@ -103,4 +103,17 @@ Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane
 // computeOverlap3 runs the plane test only for bodies of at most 64 faces.
 bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB);
 
+// The largest separation of the bodies along a face normal of either: over the face planes
+// (n, d) of A, the smallest n·x - d of B's vertices, and the same with A and B exchanged.
+// Any unit axis separates the bodies by no more than their distance, so a positive value is
+// a lower bound on the distance between A and B; zero or less means "maybe overlapping".
+// normal_A is that face's outward normal in A's frame, oriented from A towards B (for a face
+// of B, minus its normal). O(F_A V_B + F_B V_A).
+struct FaceSeparation3 {
+  double separation = 0.0;
+  Vec3 normal_A = Vec3::UnitZ();
+};
+FaceSeparation3 faceSeparation3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                const Pose3& X_AB);
+
 }  // namespace bullet_ext

@@ -139,10 +139,12 @@ Tessellation tessellateWithSegments(const SmoothShape& shape, int segments,
 // Adaptive refinement: finer facets in a patch of the surface, the tolerance elsewhere.
 //
 // Refining changes the shape, so a body may switch polyhedra only while every pair it is in
-// has zero overlap (then φ = 0 before and after: no energy is created). Rule used by the
-// tests: choose the patch when the true surfaces come within a gap g > ε_A + ε_B (the
+// has zero overlap (then φ = 0 before and after: no energy is created); per pair, a pair may
+// switch its own polyhedra while its own overlap is zero, since its φ depends on nothing
+// else. Rule: choose the patch when the true surfaces come within a gap g > ε_A + ε_B (the
 // polyhedra then still do not overlap), keep it while the pair is in contact, and return to
-// the coarse polyhedron only after the gap exceeds g again.
+// the coarse polyhedron only after the gap exceeds g again (WorldContactDef::refinePatches
+// applies it in a Bullet world, checking the zero overlaps with the kernels).
 //
 // Patch: the surface points whose outward normal lies within halfAngle of `direction`
 // (sphere, ellipsoid: a grid with its pole on the patch, fine rings inside, coarse outside;

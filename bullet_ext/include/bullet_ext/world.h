@@ -22,7 +22,8 @@
 //
 // Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
 // the hull of its scaled points, its margin does not count; a sphere is exact; cylinders,
-// capsules, cones and multi-spheres are tessellated once (bullet_smooth_shapes.h); a
+// capsules, cones and multi-spheres are tessellated once (bullet_smooth_shapes.h), and with
+// def.refinePatches refined per pair about an approaching contact; a
 // btBvhTriangleMeshShape or btHeightfieldTerrainShape is the solid it bounds (bullet_mesh.h).
 // A shape's polyhedron is built on first use and rebuilt when its local scaling changes.
 // Which kernel serves which pair: README, "Which algorithm handles which pair".
@@ -112,6 +113,27 @@ struct WorldContactDef {
   // relative to the shape's size; 0 chooses it from the expected overlap depth (tessellation.h).
   double tessellationTolerance = 0.0;
 
+  // Adaptive patches for those smooth shapes (tessellation.h, tessellateRefined). When a
+  // pair's polyhedra come within refinementGap of each other without overlapping, the pair
+  // gets its own polyhedra of its smooth shapes, refined about the direction of the other
+  // body (finer facets where the contact will be, the coarse tessellation elsewhere); other
+  // pairs of the same bodies keep theirs. The pair returns to the coarse polyhedra when its
+  // bodies are again farther apart than the gap. Energy: the pair's potential φ(V) depends
+  // only on its own two polyhedra, and every switch happens at a step where neither the
+  // coarse nor the refined polyhedra overlap (checked; φ = 0 on both sides of the switch), so
+  // no energy is made or lost. A pair that arrives overlapping (faster than the gap per step)
+  // keeps the coarse polyhedra for that contact and is reported in warnings(). The patch is
+  // fixed to the bodies while in contact: a contact that rolls or slides out of it is served
+  // by the coarse facets. Pairs with a triangle mesh or height field keep the coarse ones.
+  bool refinePatches = false;
+  double patchDepth = 0.01;     // expected overlap depth in the patch, relative to size: the
+                                // patch tolerance is ε_auto(patchDepth) (tessellation.h)
+  double patchHalfAngle = 0.0;  // radians, in [0, π); 0: 3 sqrt(2 δ / R) plus the coarse facet
+                                // angle 2π/n, at most π/2 (δ = patchDepth·size, R the
+                                // smallest curvature radius, n the coarse segments)
+  double refinementGap = 0.0;   // relative to the smaller body's size; 0: four times the sum
+                                // of the pair's coarse tolerances (absolute)
+
   // Penetration method: F = penetrationKn d^penetrationExponent per contact point.
   double penetrationKn = 1e7;
   double penetrationExponent = 1.0;
@@ -153,6 +175,7 @@ struct EnergyLedger {
   double maxStiffnessPerMass = 0.0;  // largest k_eff / m_eff seen this step
   double criticalTimeStep = 0.0;     // 2 / sqrt(maxStiffnessPerMass); 0 when no contact
   int containedPairs = 0;            // one body wholly inside another: no restoring force
+  int refinedPairs = 0;              // pairs using refined patches (def.refinePatches) this step
   long step = 0;                     // steps (substeps) taken since install
   double stageSeconds = 0.0;         // wall time of the last force stage (all overlap kernels)
 };
@@ -166,6 +189,7 @@ struct ContactReport {
   Vec3 force_on_A = Vec3::Zero();  // total: model, damping and friction
   double volume = 0.0;             // the overlap measure: volume (area in 2D), depth under §3
   bool contained = false;
+  bool refined = false;  // the pair used refined patches (def.refinePatches)
 };
 
 class ContactWorld {
@@ -180,7 +204,8 @@ class ContactWorld {
   // The model this body's pairs use (BodyModel); takes effect from the next step.
   virtual void setBodyModel(const btCollisionObject* body, BodyModel model) = 0;
   virtual BodyModel bodyModel(const btCollisionObject* body) const = 0;
-  // Persistent state per pair, in bytes (the algorithm object plus its pair state).
+  // Persistent state per pair, in bytes (the algorithm object plus its pair state; a pair on
+  // refined patches also holds its two polyhedra).
   virtual size_t pairStateBytes() const = 0;
   // Problems met during steps (a shape that could not be built, a body wholly inside
   // another): each distinct message once. Steps never throw.
