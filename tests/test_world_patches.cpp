@@ -6,6 +6,7 @@
 #include <bullet_ext/world.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -81,6 +82,27 @@ double exactPlaneForce(double depth) {
   return kKn * 2.0 * std::sqrt(2.0 * kR * depth - depth * depth) * 2.0 * kL;
 }
 
+// Steps a world through a collision, counting the steps in contact, those in contact without
+// patches, and those on patches; the energy error after it, relative.
+struct Collision {
+  int contactSteps = 0, unrefinedContactSteps = 0, refinedSteps = 0;
+  double energyError = 0.0;
+};
+Collision collide(BulletWorld& W, const ContactWorld& cw, int steps, double dt) {
+  Collision out;
+  double E0 = -1;
+  for (int i = 0; i < steps; ++i) {
+    W.world().stepSimulation(dt, 0, dt);
+    const EnergyLedger e = cw.ledger();
+    if (E0 < 0) E0 = e.total();
+    out.contactSteps += e.contacts > 0;
+    out.unrefinedContactSteps += e.contacts > 0 && e.refinedPairs == 0;
+    out.refinedSteps += e.refinedPairs > 0;
+  }
+  out.energyError = std::abs(cw.ledger().total() - E0) / E0;
+  return out;
+}
+
 // A cylinder's side 0.01 R into a plane: the default coarse tessellation (made for depths
 // of 5 % of the size) is far off at this depth; the refined patch, made when the cylinder
 // came within the gap, is within the 1 % of the automatic tolerance rule (tessellation.h)
@@ -126,34 +148,74 @@ TEST(RefinedPatches, CrossedCylindersCollideElasticallyThroughTheSwitches) {
     def.patchDepth = 0.02;
     auto cw = install(W.world(), def);
     const btVector3 p0 = W.momentum();
-    double E0 = -1;
-    int contactSteps = 0, unrefinedContactSteps = 0, refinedSteps = 0;
-    const double dt = 2e-5;
-    for (int i = 0; i < 12000; ++i) {
-      W.world().stepSimulation(dt, 0, dt);
-      const EnergyLedger e = cw->ledger();
-      if (E0 < 0) E0 = e.total();
-      contactSteps += e.contacts > 0;
-      unrefinedContactSteps += e.contacts > 0 && e.refinedPairs == 0;
-      refinedSteps += e.refinedPairs > 0;
-    }
+    const Collision c = collide(W, *cw, 12000, 2e-5);
     const char* name = patches ? "patches" : "coarse";
-    EXPECT_GT(contactSteps, 50) << name;
+    EXPECT_GT(c.contactSteps, 50) << name;
     EXPECT_EQ(cw->ledger().contacts, 0) << name << ": apart at the end";
-    error[patches] = std::abs(cw->ledger().total() - E0) / E0;
-    EXPECT_LT(error[patches], 1e-6) << name;
+    error[patches] = c.energyError;
+    EXPECT_LT(c.energyError, 1e-6) << name;
     EXPECT_LT((W.momentum() - p0).length(), 1e-12 * p0.length()) << name;
     EXPECT_TRUE(cw->warnings().empty()) << name << ": " << (cw->warnings().empty() ? "" : cw->warnings()[0]);
     if (patches) {
-      EXPECT_EQ(unrefinedContactSteps, 0);
-      EXPECT_GT(refinedSteps, contactSteps) << "refined before the contact and kept after it";
+      EXPECT_EQ(c.unrefinedContactSteps, 0);
+      EXPECT_GT(c.refinedSteps, c.contactSteps) << "refined before the contact and kept after it";
       EXPECT_EQ(cw->ledger().refinedPairs, 0) << "back to the coarse polyhedra once apart";
     } else {
-      EXPECT_EQ(refinedSteps, 0);
+      EXPECT_EQ(c.refinedSteps, 0);
     }
   }
   RecordProperty("energy_error_coarse", sci(error[0]));
   RecordProperty("energy_error_patches", sci(error[1]));
+}
+
+// The other pair kinds of the rule: a sphere (exact, never refined) against a capsule
+// (inscribed patches), a capsule against a cone, an ellipsoid (a one-ball multi-sphere)
+// against a cylinder, each meeting off centre and parting, elastic: every contact step used
+// the patches, the energy after the collision is the energy before it, momentum is kept.
+TEST(RefinedPatches, EveryShapeKindCollidesElasticallyThroughTheSwitches) {
+  auto ellipsoid = [] {
+    const btVector3 c(0, 0, 0);
+    const btScalar r = 0.1;
+    auto* m = new btMultiSphereShape(&c, &r, 1);
+    m->setLocalScaling(btVector3(1.0, 0.7, 0.5));
+    return static_cast<btCollisionShape*>(m);
+  };
+  struct Pair {
+    const char* name;
+    btCollisionShape* a;
+    btCollisionShape* b;
+  } pairs[] = {{"sphere-capsule", new btSphereShape(0.09), new btCapsuleShape(0.06, 0.12)},
+               {"capsule-cone", new btCapsuleShapeX(0.07, 0.1), new btConeShapeZ(0.08, 0.2)},
+               {"ellipsoid-cylinder", ellipsoid(), new btCylinderShapeX(btVector3(0.12, 0.08, 0.08))}};
+  for (const Pair& pr : pairs) {
+    BulletWorld W;
+    btRigidBody* a = W.add(pr.a, 1.0, pose(btVector3(0, 0, 0), btQuaternion(btVector3(1, 2, 0.5).normalized(), 0.7)),
+                           btVector3(0.5, 0, 0));
+    btRigidBody* b = W.add(pr.b, 0.8, pose(btVector3(0.26, 0.03, -0.02), btQuaternion(btVector3(0, 1, 1).normalized(), 0.4)),
+                           btVector3(-0.6, 0, 0));
+    a->setActivationState(DISABLE_DEACTIVATION);
+    b->setActivationState(DISABLE_DEACTIVATION);
+    WorldContactDef def = defaultWorldContactDef();
+    def.potential = powerPotential(2e10, 2.0);
+    def.refinePatches = true;
+    def.patchDepth = 0.02;
+    def.patchHalfAngle = 0.6;
+    auto cw = install(W.world(), def);
+    const btVector3 p0 = W.momentum();
+    const Collision c = collide(W, *cw, 12000, 2e-5);
+    EXPECT_GT(c.contactSteps, 20) << pr.name;
+    EXPECT_EQ(c.unrefinedContactSteps, 0) << pr.name;
+    EXPECT_EQ(cw->ledger().contacts, 0) << pr.name << ": apart at the end";
+    EXPECT_EQ(cw->ledger().refinedPairs, 0) << pr.name << ": back to the coarse polyhedra";
+    const double error = c.energyError;
+    EXPECT_LT(error, 1e-6) << pr.name;
+    EXPECT_LT((W.momentum() - p0).length(), 1e-12 * p0.length()) << pr.name;
+    // These patches (half angle 0.6 about the contact, 2 % depth) exceed the capacity at the
+    // tolerance asked for: the finest that fits serves, with that one warning.
+    for (const std::string& w : cw->warnings())
+      EXPECT_NE(w.find("the finest patch that fits is used"), std::string::npos) << pr.name << ": " << w;
+    RecordProperty(std::string("energy_error_") + pr.name, sci(error));
+  }
 }
 
 // A cylinder first seen overlapping the plane (it arrived faster than the gap per step)
@@ -190,6 +252,37 @@ TEST(RefinedPatches, ArrivingOverlappingKeepsTheCoarsePolyhedron) {
   ASSERT_EQ(cw->contacts().size(), 1u);
   EXPECT_TRUE(cw->contacts()[0].refined);
   EXPECT_EQ(cw->warnings().size(), 1u);
+}
+
+// A patch that cannot be made within the capacity even at the coarse tolerance (an
+// ellipsoid's grid turned to put its pole on a patch of half angle 1.35): the pair keeps the
+// coarse polyhedron for the contact, with one warning, and bounces elastically. Regression:
+// the pair tried again, tessellating, at every step of the contact (this test failed, in 51 s).
+TEST(RefinedPatches, APatchThatCannotBeMadeKeepsTheCoarsePolyhedron) {
+  BulletWorld W;
+  W.addPlane(btVector3(0, 1, 0), 0);
+  const btVector3 c(0, 0, 0);
+  const btScalar r = 0.1;
+  auto* m = new btMultiSphereShape(&c, &r, 1);
+  m->setLocalScaling(btVector3(1.0, 0.7, 0.5));
+  btRigidBody* e = W.add(m, 1.0, pose(btVector3(0, 0.08, 0), btQuaternion(btVector3(1, 0, 1).normalized(), 0.3)),
+                         btVector3(0, -0.5, 0));
+  e->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = defaultWorldContactDef();
+  def.potential = powerPotential(2e10, 2.0);
+  def.refinePatches = true;
+  def.patchDepth = 0.02;
+  auto cw = install(W.world(), def);
+  const auto start = std::chrono::steady_clock::now();
+  const Collision run = collide(W, *cw, 6000, 2e-5);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GT(run.contactSteps, 20);
+  EXPECT_EQ(run.refinedSteps, 0);
+  EXPECT_EQ(cw->ledger().contacts, 0) << "bounced clear";
+  EXPECT_LT(run.energyError, 1e-6);
+  ASSERT_FALSE(cw->warnings().empty());
+  EXPECT_NE(cw->warnings().back().find("no patch could be made"), std::string::npos) << cw->warnings().back();
+  RecordProperty("seconds", sci(seconds));
 }
 
 // Bad patch settings are rejected at install, naming the field.

@@ -463,15 +463,19 @@ void ContactWorldImpl::release(PairSlot* slot) {
 }
 
 // Adaptive patches. The switching rule (WorldContactDef::refinePatches):
-//   - the gap is measured on the coarse polyhedra by their largest face separation, a lower
-//     bound on their distance (faceSeparation3; for a sphere, its centre's distance beyond
-//     the polyhedron's face planes less its radius; for a plane, the polyhedron's lowest
-//     vertex), so the pair is never farther than the gap when it is refined;
+//   - distances are bounded from below by separations along an axis u from A to B: the least
+//     u·x over B less the greatest over A (any unit axis gives a lower bound). The pair keeps
+//     the best axis it last found; each step costs one pass over both bodies' vertices along
+//     it. Only when that says "within the gap" while the pair is coarse is the best face axis
+//     searched (faceSeparation3: every face plane of either body against the other's vertices;
+//     for a sphere, the polyhedron's face planes against its centre; for a plane, its normal);
 //   - the patch of each refinable body is centred on that face's normal, which points from
 //     the one body to the other within a facet angle of the normal at the closest points;
 //   - a switch in either direction is made only at a step where the coarse and the refined
 //     polyhedra both have zero overlap, checked with the kernels themselves: the pair's φ is
-//     zero before and after, so the switch does no work.
+//     zero before and after, so the switch does no work;
+//   - a patch beyond the polyhedron capacity is made again with its tolerance doubled, up to
+//     the coarse tolerance (the finest patch that fits).
 bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const ShapeEntry*& sb,
                                    const btTransform& X_WA_bt, const btTransform& X_WB_bt) {
   using Kind = ShapeEntry::Kind;
@@ -486,53 +490,79 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
   if (!slot->patch) slot->patch = std::make_unique<PatchPair>();
   PatchPair& p = *slot->patch;
   // A shape rebuilt since the patches were made (its scaling or size changed): start again.
-  if (p.state != State::Coarse && (!(p.keyA == sa->key) || !(p.keyB == sb->key)))
+  if (p.state != State::Coarse && (!(p.keyA == sa->key) || !(p.keyB == sb->key))) {
     p.state = State::Coarse;
-  // In contact at the last step: the patches stay, nothing to measure.
-  if (p.state == State::Refined && p.inContact) {
+    p.haveAxis = false;
+  }
+  auto use = [&](bool refined) {
+    if (!refined) return false;
     if (p.refinedA) sa = &p.a;
     if (p.refinedB) sb = &p.b;
     return true;
-  }
+  };
+  // In contact at the last step: nothing can switch.
+  if (p.inContact && p.state != State::Coarse) return use(p.state == State::Refined);
 
-  // The coarse pair's face separation and the direction from A to B, in A's frame.
   const Pose3 X_WA = toPose(X_WA_bt), X_WB = toPose(X_WB_bt);
   const Pose3 X_AB = relativePose(X_WA, X_WB);
-  double separation = 0.0;
-  Vec3 u_A = Vec3::UnitZ();
+  // The plane in A's frame (n·x ≤ d solid): the direction from A to it is -n.
+  Vec3 n_A = Vec3::Zero();
+  double d_A = 0.0;
   if (sb->kind == Kind::Plane) {
-    // Only A can be refined: its lowest vertex above the plane (n·x ≤ d is solid).
-    const Vec3 n_A = X_WA.R.transpose() * (X_WB.R * sb->plane.n);
-    const double d_A = sb->plane.d + (X_WB.R * sb->plane.n).dot(X_WB.p - X_WA.p);
-    separation = std::numeric_limits<double>::infinity();
-    for (const Vec3& v : sa->polyhedron.vertices)
-      separation = std::min(separation, n_A.dot(v) - d_A);
-    u_A = -n_A;
-  } else if (sa->kind == Kind::Sphere || sb->kind == Kind::Sphere) {
-    // The polyhedron's face planes against the sphere's centre.
-    const bool sphereIsA = sa->kind == Kind::Sphere;
-    const ShapeEntry& P = sphereIsA ? *sb : *sa;
-    const double r = sphereIsA ? sa->radius : sb->radius;
-    const Pose3 X_PS = sphereIsA ? X_AB.inverse() : X_AB;
-    separation = -std::numeric_limits<double>::infinity();
-    Vec3 n_P = Vec3::UnitZ();
-    for (const Plane3& pl : P.polyhedron.planes) {
-      const double s = pl.n.dot(X_PS.p) - pl.d - r;
-      if (s > separation) separation = s, n_P = pl.n;
-    }
-    u_A = sphereIsA ? Vec3(-(X_AB.R * n_P)) : n_P;
-  } else {
-    const FaceSeparation3 f = faceSeparation3(sa->polyhedron, sb->polyhedron, X_AB);
-    separation = f.separation;
-    u_A = f.normal_A;
+    n_A = X_WA.R.transpose() * (X_WB.R * sb->plane.n);
+    d_A = sb->plane.d + (X_WB.R * sb->plane.n).dot(X_WB.p - X_WA.p);
   }
+  // The separation along u (A's frame, from A to B); for a plane, A's lowest vertex above it.
+  auto along = [&](const Vec3& u) {
+    double hiA = sa->kind == Kind::Sphere ? sa->radius : -std::numeric_limits<double>::infinity();
+    if (sb->kind == Kind::Plane) {
+      double lo = std::numeric_limits<double>::infinity();
+      for (const Vec3& v : sa->polyhedron.vertices) lo = std::min(lo, n_A.dot(v) - d_A);
+      return lo;
+    }
+    if (sa->kind != Kind::Sphere)
+      for (const Vec3& v : sa->polyhedron.vertices) hiA = std::max(hiA, u.dot(v));
+    const Vec3 u_B = X_AB.R.transpose() * u;
+    double loB = u.dot(X_AB.p);
+    if (sb->kind == Kind::Sphere) {
+      loB -= sb->radius;
+    } else {
+      double m = std::numeric_limits<double>::infinity();
+      for (const Vec3& v : sb->polyhedron.vertices) m = std::min(m, u_B.dot(v));
+      loB += m;
+    }
+    return loB - hiA;
+  };
+  // The best face axis (and its separation).
+  auto bestAxis = [&](Vec3& u) {
+    if (sb->kind == Kind::Plane) {
+      u = -n_A;
+      return along(u);
+    }
+    if (sa->kind == Kind::Sphere || sb->kind == Kind::Sphere) {
+      const bool sphereIsA = sa->kind == Kind::Sphere;
+      const ShapeEntry& P = sphereIsA ? *sb : *sa;
+      const double r = sphereIsA ? sa->radius : sb->radius;
+      const Vec3 c_P = sphereIsA ? X_AB.inverse().p : X_AB.p;  // the centre in P's frame
+      double best = -std::numeric_limits<double>::infinity();
+      Vec3 n_P = Vec3::UnitZ();
+      for (const Plane3& pl : P.polyhedron.planes) {
+        const double sep = pl.n.dot(c_P) - pl.d - r;
+        if (sep > best) best = sep, n_P = pl.n;
+      }
+      u = sphereIsA ? Vec3(-(X_AB.R * n_P)) : n_P;
+      return best;
+    }
+    const FaceSeparation3 f = faceSeparation3(sa->polyhedron, sb->polyhedron, X_AB);
+    u = f.normal_A;
+    return f.separation;
+  };
   const double sizeA = sa->kind == Kind::Sphere ? sa->radius : sa->polyhedron.size;
   const double sizeB = sb->kind == Kind::Sphere  ? sb->radius
                        : sb->kind == Kind::Plane ? sizeA
                                                  : sb->polyhedron.size;
   const double gap = m_def.refinementGap > 0 ? m_def.refinementGap * std::min(sizeA, sizeB)
                                              : 4.0 * (sa->tolerance + sb->tolerance);
-
   // Whether the pair overlaps with the given entries (the kernels decide).
   auto overlaps = [&](const ShapeEntry* A, const ShapeEntry* B) {
     PairRecord r{nullptr, nullptr, A, B, X_WA_bt, X_WB_bt, slot, PairKind::Volume};
@@ -541,18 +571,25 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
     conservativeContact(r, c, minVolume);
     return c.active || c.contained;
   };
+  const double cached = p.haveAxis ? along(p.axis_A) : -std::numeric_limits<double>::infinity();
   const ShapeEntry* ra = p.refinedA ? &p.a : sa;
   const ShapeEntry* rb = p.refinedB ? &p.b : sb;
+
   switch (p.state) {
     case State::Refined:
-      // Kept while in contact or within the gap; dropped once both pairs are apart.
-      if (separation <= gap || overlaps(ra, rb)) break;
+      // Kept within the gap along the approach axis; dropped beyond it once both are apart.
+      if (!(cached > gap) || overlaps(ra, rb)) break;
       p.state = State::Coarse;
       break;
     case State::Blocked:
-      if (separation > gap) p.state = State::Coarse;
+      if (cached > gap) p.state = State::Coarse;
       break;
     case State::Coarse: {
+      if (cached > gap) break;
+      Vec3 u_A;
+      const double separation = bestAxis(u_A);
+      p.axis_A = u_A;
+      p.haveAxis = true;
       if (separation > gap) break;
       if (separation <= 0 && overlaps(sa, sb)) {
         p.state = State::Blocked;
@@ -563,34 +600,49 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
         break;
       }
       // The patches, centred on the direction to the other body.
-      try {
-        TessellationDef coarse = defaultTessellationDef();
-        coarse.tolerance = m_def.tessellationTolerance;
-        auto refine = [&](const ShapeEntry& e, const Vec3& direction, ShapeEntry& out) {
-          RefinementDef patch = defaultRefinementDef();
-          patch.direction = direction;
-          patch.tolerance = tessellationTolerance(
-              0.0, m_def.patchDepth,
-              e.patchInscribed ? VertexPlacement::Inscribed : VertexPlacement::VolumePreserving);
-          if (m_def.patchHalfAngle > 0) {
-            patch.halfAngle = m_def.patchHalfAngle;
-          } else {
-            const double delta = m_def.patchDepth * e.polyhedron.size;
-            const double facet = e.segments > 0 ? 2.0 * 3.14159265358979323846 / e.segments : 0.0;
-            patch.halfAngle = std::min(3.0 * std::sqrt(2.0 * delta / e.curvatureRadius) + facet,
-                                       0.5 * 3.14159265358979323846);
+      TessellationDef coarse = defaultTessellationDef();
+      coarse.tolerance = m_def.tessellationTolerance;
+      auto refine = [&](const ShapeEntry& e, const Vec3& direction, ShapeEntry& out) {
+        RefinementDef patch = defaultRefinementDef();
+        patch.direction = direction;
+        patch.tolerance = tessellationTolerance(
+            0.0, m_def.patchDepth,
+            e.patchInscribed ? VertexPlacement::Inscribed : VertexPlacement::VolumePreserving);
+        if (m_def.patchHalfAngle > 0) {
+          patch.halfAngle = m_def.patchHalfAngle;
+        } else {
+          const double delta = m_def.patchDepth * e.polyhedron.size;
+          const double facet = e.segments > 0 ? 2.0 * 3.14159265358979323846 / e.segments : 0.0;
+          patch.halfAngle = std::min(3.0 * std::sqrt(2.0 * delta / e.curvatureRadius) + facet,
+                                     0.5 * 3.14159265358979323846);
+        }
+        const double coarseTolerance = e.tolerance / e.polyhedron.size;
+        for (;;) {
+          try {
+            Tessellation t = makeRefinedSmoothPolyhedron(*e.refinable, coarse, patch);
+            out = e;
+            out.polyhedron = std::move(t.polyhedron);
+            out.tolerance = t.patchTolerance * t.size;
+            break;
+          } catch (const InvalidInput&) {
+            // Beyond the capacity: the finest patch that fits.
+            if (!(patch.tolerance < coarseTolerance)) throw;
+            patch.tolerance = std::min(2.0 * patch.tolerance, coarseTolerance);
+            warn(
+                "refined patches: a patch at the tolerance def.patchDepth asks for exceeds the "
+                "polyhedron capacity; the finest patch that fits is used");
           }
-          Tessellation t = makeRefinedSmoothPolyhedron(*e.refinable, coarse, patch);
-          out = e;
-          out.polyhedron = std::move(t.polyhedron);
-          out.tolerance = t.patchTolerance * t.size;
-          // The early-out's bounding sphere covers the coarse polyhedron too, so that "apart"
-          // holds for both.
-          ConvexPolyhedron& P = out.polyhedron;
-          P.boundingRadius =
-              std::max(P.boundingRadius, (P.boundingCenter - e.polyhedron.boundingCenter).norm() +
-                                             e.polyhedron.boundingRadius);
-        };
+        }
+        // The early-out's bounding sphere covers the coarse polyhedron too, so that "apart"
+        // holds for both.
+        ConvexPolyhedron& P = out.polyhedron;
+        P.boundingRadius =
+            std::max(P.boundingRadius, (P.boundingCenter - e.polyhedron.boundingCenter).norm() +
+                                           e.polyhedron.boundingRadius);
+      };
+      p.keyA = sa->key;
+      p.keyB = sb->key;
+      try {
         p.refinedA = refineA;
         p.refinedB = refineB;
         if (refineA) refine(*sa, u_A, p.a);
@@ -603,8 +655,6 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
              e.what());
         break;
       }
-      p.keyA = sa->key;
-      p.keyB = sb->key;
       ra = p.refinedA ? &p.a : sa;
       rb = p.refinedB ? &p.b : sb;
       if (overlaps(ra, rb)) {
@@ -619,10 +669,7 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
       break;
     }
   }
-  if (p.state != State::Refined) return false;
-  sa = ra;
-  sb = rb;
-  return true;
+  return use(p.state == State::Refined);
 }
 
 void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material& m) {

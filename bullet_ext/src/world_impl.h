@@ -86,7 +86,9 @@ struct PatchPair {
   ShapeEntry::Key keyA, keyB;  // the coarse shapes the patches were made for
   ShapeEntry a, b;
   bool refinedA = false, refinedB = false;
-  bool inContact = false;  // the pair overlapped at the last force stage
+  bool inContact = false;       // the pair overlapped at the last force stage
+  Vec3 axis_A = Vec3::UnitZ();  // the last best separating axis, A's frame, from A to B
+  bool haveAxis = false;
 };
 
 // Everything a pair keeps between steps: the friction springs, the resolved material and,

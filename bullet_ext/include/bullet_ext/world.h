@@ -122,7 +122,8 @@ struct WorldContactDef {
   // only on its own two polyhedra, and every switch happens at a step where neither the
   // coarse nor the refined polyhedra overlap (checked; φ = 0 on both sides of the switch), so
   // no energy is made or lost. A pair that arrives overlapping (faster than the gap per step)
-  // keeps the coarse polyhedra for that contact and is reported in warnings(). The patch is
+  // keeps the coarse polyhedra for that contact and is reported in warnings(); so is a patch
+  // beyond the polyhedron capacity (the finest that fits is used, or none). The patch is
   // fixed to the bodies while in contact: a contact that rolls or slides out of it is served
   // by the coarse facets. Pairs with a triangle mesh or height field keep the coarse ones.
   bool refinePatches = false;
