@@ -125,7 +125,8 @@ struct WorldContactDef {
   // keeps the coarse polyhedra for that contact and is reported in warnings(); so is a patch
   // beyond the polyhedron capacity (the finest that fits is used, or none). The patch is
   // fixed to the bodies while in contact: a contact that rolls or slides out of it is served
-  // by the coarse facets. Pairs with a triangle mesh or height field keep the coarse ones.
+  // by the coarse facets. Pairs with a triangle mesh or height field, and the penetration
+  // method's pairs, keep the coarse ones.
   bool refinePatches = false;
   double patchDepth = 0.01;     // expected overlap depth in the patch, relative to size: the
                                 // patch tolerance is ε_auto(patchDepth) (tessellation.h)
