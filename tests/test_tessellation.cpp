@@ -595,5 +595,38 @@ TEST(BulletSmoothShapes, LargeHullIsSimplifiedToTheTolerance) {
   EXPECT_THROW(simplifiedHull(big, 1e-9), InvalidInput);
 }
 
+
+// RefinementDef::coarseSegments: given as the coarse tessellation's own segments (what the
+// world passes) the patch is the one the search finds, vertex for vertex, for every shape
+// whose coarse grid is not chosen for inscribed patches; a negative count is refused.
+TEST(TessellationRefined, GivenCoarseSegmentsGiveTheSearchedPatch) {
+  TessellationDef coarse = defaultTessellationDef();
+  coarse.tolerance = 0.02;
+  RefinementDef patch = defaultRefinementDef();
+  patch.direction = Vec3(0.3, -1.0, 0.2);
+  patch.halfAngle = 0.4;
+  patch.tolerance = 2e-3;
+  for (const SmoothShape& s : {cylinderShape(0.1, 0.15), coneShape(0.08, 0.1), sphereShape(1.0 / 3),
+                               ellipsoidShape(Vec3(0.1, 0.07, 0.05))}) {
+    SCOPED_TRACE(smoothShapeName(s.kind));
+    const Tessellation searched = tessellateRefined(s, coarse, patch);
+    RefinementDef given = patch;
+    given.coarseSegments = tessellate(s, coarse).segments;
+    const Tessellation hinted = tessellateRefined(s, coarse, given);
+    ASSERT_EQ(hinted.polyhedron.vertices.size(), searched.polyhedron.vertices.size());
+    ASSERT_EQ(hinted.polyhedron.numFaces(), searched.polyhedron.numFaces());
+    for (std::size_t i = 0; i < searched.polyhedron.vertices.size(); ++i)
+      EXPECT_EQ(hinted.polyhedron.vertices[i], searched.polyhedron.vertices[i]) << i;
+  }
+  RefinementDef bad = patch;
+  bad.coarseSegments = -1;
+  try {
+    tessellateRefined(cylinderShape(0.1, 0.15), coarse, bad);
+    ADD_FAILURE() << "a negative coarseSegments was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("coarseSegments"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace bullet_ext

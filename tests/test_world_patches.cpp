@@ -48,14 +48,25 @@ struct PlaneForce {
   double force = 0.0;  // |F| on the cylinder
   bool refined = false;
   int refinedPairs = 0;
+  bool cylinderIsA = false;
 };
 
-// The force on a cylinder lying `depth` into a plane, after approaching it from `approach`
-// above it (one step there, at rest, then moved down).
-PlaneForce cylinderOnPlane(bool patches, double depth, double spin, double approach) {
+// The ground y ≤ 0: a plane, or the top face of a large static box.
+enum class Ground { Plane, Box };
+
+// The force on a cylinder lying `depth` into the ground, after approaching it from
+// `approach` above it (one step there, at rest, then moved down). groundFirst: the ground is
+// added to the world first (the pair's order follows the order of the bodies).
+PlaneForce cylinderOnGround(Ground ground, bool groundFirst, bool patches, double depth, double spin,
+                            double approach) {
   BulletWorld W;
-  W.addPlane(btVector3(0, 1, 0), 0);
+  auto addGround = [&] {
+    if (ground == Ground::Plane) W.addPlane(btVector3(0, 1, 0), 0);
+    else W.addBox(btVector3(0.6, 0.05, 0.6), 0.0, pose(btVector3(0.03, -0.05, 0.01)));
+  };
+  if (groundFirst) addGround();
   btRigidBody* c = W.add(new btCylinderShapeZ(btVector3(kR, kR, kL)), 1.0, lyingPose(-approach, spin));
+  if (!groundFirst) addGround();
   c->setActivationState(DISABLE_DEACTIVATION);
   WorldContactDef def = defaultWorldContactDef();
   def.potential = linearPotential(kKn);
@@ -71,6 +82,7 @@ PlaneForce cylinderOnPlane(bool patches, double depth, double spin, double appro
   if (cw->contacts().size() == 1) {
     out.force = cw->contacts()[0].force_on_A.norm();
     out.refined = cw->contacts()[0].refined;
+    out.cylinderIsA = cw->contacts()[0].bodyA == c;
   }
   EXPECT_TRUE(cw->warnings().empty()) << cw->warnings()[0];
   return out;
@@ -80,6 +92,83 @@ PlaneForce cylinderOnPlane(bool patches, double depth, double spin, double appro
 // times the length: |S_B| = 2 sqrt(2 R d - d²) · 2 L.
 double exactPlaneForce(double depth) {
   return kKn * 2.0 * std::sqrt(2.0 * kR * depth - depth * depth) * 2.0 * kL;
+}
+
+// The same against the top face of a large box, both orders of the pair: the patch's
+// direction comes from the best face plane of either body (faceSeparation3), a face of the
+// box or of the cylinder depending on the spin, and each body's direction from it. A patch on
+// the wrong side leaves the coarse error.
+TEST(RefinedPatches, ShallowCylinderOnABoxMatchesTheExactForceInBothOrders) {
+  const double depth = 0.01 * kR;
+  const double exact = exactPlaneForce(depth);
+  bool seen[2] = {false, false};  // the cylinder as B, as A
+  for (bool groundFirst : {true, false}) {
+    double worstCoarse = 0.0, worstRefined = 0.0;
+    for (int k = 0; k < 6; ++k) {
+      const double spin = 0.41 * k + 0.11;
+      const PlaneForce coarse = cylinderOnGround(Ground::Box, groundFirst, false, depth, spin, 1e-3);
+      const PlaneForce refined = cylinderOnGround(Ground::Box, groundFirst, true, depth, spin, 1e-3);
+      EXPECT_TRUE(refined.refined) << "spin " << spin;
+      seen[refined.cylinderIsA] = true;
+      worstCoarse = std::max(worstCoarse, std::abs(coarse.force - exact) / exact);
+      worstRefined = std::max(worstRefined, std::abs(refined.force - exact) / exact);
+    }
+    EXPECT_LT(worstRefined, 0.01) << "ground first " << groundFirst;
+    EXPECT_GT(worstCoarse, 5 * worstRefined) << "ground first " << groundFirst;
+  }
+  EXPECT_TRUE(seen[0] && seen[1]) << "both orders of the pair";
+}
+
+// A sphere pressed into a cylinder's side, both orders of the pair: the patch is centred by
+// the cylinder's face planes against the sphere's centre. No closed form: the reference is
+// the cylinder tessellated uniformly to a tolerance of 3e-4 of its size (no patches).
+TEST(RefinedPatches, SphereOnACylinderSideMatchesAFineTessellationInBothOrders) {
+  const double r = 0.06, depth = 0.002;
+  auto force = [&](bool sphereFirst, bool patches, double tolerance, double spin, bool& sphereIsA) {
+    BulletWorld W;
+    btRigidBody* sphere = nullptr;
+    auto addSphere = [&] {
+      sphere = W.add(new btSphereShape(r), 1.0, pose(btVector3(0.004, kR + r + 1e-3, 0.03)));
+    };
+    if (sphereFirst) addSphere();
+    W.add(new btCylinderShapeZ(btVector3(kR, kR, kL)), 0.0, pose(btVector3(0, 0, 0), btQuaternion(btVector3(0, 0, 1), spin)));
+    if (!sphereFirst) addSphere();
+    sphere->setActivationState(DISABLE_DEACTIVATION);
+    WorldContactDef def = defaultWorldContactDef();
+    def.potential = linearPotential(kKn);
+    def.refinePatches = patches;
+    def.patchDepth = 0.005;
+    def.tessellationTolerance = tolerance;
+    auto cw = install(W.world(), def);
+    W.world().stepSimulation(1e-5, 0, 1e-5);
+    teleport(sphere, pose(btVector3(0.004, kR + r - depth, 0.03)));
+    W.world().stepSimulation(1e-5, 0, 1e-5);
+    EXPECT_EQ(cw->contacts().size(), 1u);
+    EXPECT_EQ(cw->ledger().refinedPairs, patches ? 1 : 0);
+    EXPECT_TRUE(cw->warnings().empty()) << cw->warnings()[0];
+    if (cw->contacts().empty()) return 0.0;
+    sphereIsA = cw->contacts()[0].bodyA == sphere;
+    return cw->contacts()[0].force_on_A.norm();
+  };
+  bool seen[2] = {false, false};  // the sphere as B, as A
+  double worstCoarse = 0.0, worstRefined = 0.0;
+  for (bool sphereFirst : {true, false}) {
+    for (int k = 0; k < 4; ++k) {
+      const double spin = 0.53 * k + 0.07;
+      bool isA = false;
+      const double reference = force(sphereFirst, false, 3e-4, spin, isA);
+      const double coarse = force(sphereFirst, false, 0.0, spin, isA);
+      const double refined = force(sphereFirst, true, 0.0, spin, isA);
+      seen[isA] = true;
+      worstCoarse = std::max(worstCoarse, std::abs(coarse - reference) / reference);
+      worstRefined = std::max(worstRefined, std::abs(refined - reference) / reference);
+    }
+  }
+  EXPECT_TRUE(seen[0] && seen[1]) << "both orders of the pair";
+  EXPECT_LT(worstRefined, 0.02);
+  EXPECT_GT(worstCoarse, 3 * worstRefined);
+  RecordProperty("sphere_worst_error_coarse", sci(worstCoarse));
+  RecordProperty("sphere_worst_error_refined", sci(worstRefined));
 }
 
 // Steps a world through a collision, counting the steps in contact, those in contact without
@@ -113,8 +202,8 @@ TEST(RefinedPatches, ShallowCylinderOnAPlaneMatchesTheExactForce) {
   for (int k = 0; k < 8; ++k) {
     const double spin = 0.37 * k + 0.05;
     const double exact = exactPlaneForce(depth);
-    const PlaneForce coarse = cylinderOnPlane(false, depth, spin, 1e-3);
-    const PlaneForce refined = cylinderOnPlane(true, depth, spin, 1e-3);
+    const PlaneForce coarse = cylinderOnGround(Ground::Plane, true, false, depth, spin, 1e-3);
+    const PlaneForce refined = cylinderOnGround(Ground::Plane, true, true, depth, spin, 1e-3);
     EXPECT_FALSE(coarse.refined);
     EXPECT_TRUE(refined.refined) << "spin " << spin;
     EXPECT_EQ(refined.refinedPairs, 1);
@@ -129,8 +218,10 @@ TEST(RefinedPatches, ShallowCylinderOnAPlaneMatchesTheExactForce) {
 
 // Two crossed cylinders meet head on and part, elastic: the pair switches to its patches on
 // the way in and back to the coarse polyhedra on the way out, both at zero overlap, so the
-// energy after the collision is the energy before it (to the step's own error, the same as
-// without patches), and momentum is kept to round-off. Every contact step used the patches.
+// energy after the collision is the energy before it to the integrator's error (larger than
+// without patches on the finer facets, and shrinking with the step: a switch at nonzero
+// overlap would jump by φ, 0.23 E0 in test_tessellation), and momentum is kept to
+// round-off. Every contact step used the patches.
 TEST(RefinedPatches, CrossedCylindersCollideElasticallyThroughTheSwitches) {
   double error[2] = {0, 0};
   for (bool patches : {false, true}) {
@@ -212,8 +303,9 @@ TEST(RefinedPatches, EveryShapeKindCollidesElasticallyThroughTheSwitches) {
     EXPECT_LT((W.momentum() - p0).length(), 1e-12 * p0.length()) << pr.name;
     // These patches (half angle 0.6 about the contact, 2 % depth) exceed the capacity at the
     // tolerance asked for: the finest that fits serves, with that one warning.
-    for (const std::string& w : cw->warnings())
-      EXPECT_NE(w.find("the finest patch that fits is used"), std::string::npos) << pr.name << ": " << w;
+    ASSERT_EQ(cw->warnings().size(), 1u) << pr.name;
+    EXPECT_NE(cw->warnings()[0].find("the finest patch that fits is used"), std::string::npos)
+        << pr.name << ": " << cw->warnings()[0];
     RecordProperty(std::string("energy_error_") + pr.name, sci(error));
   }
 }

@@ -782,7 +782,12 @@ Tessellation tessellateRefined(const SmoothShape& shape, const TessellationDef& 
   // Capsule patches are inscribed (see the header): the coarse grid is chosen for that.
   const VertexPlacement gridPlacement =
       shape.kind == SmoothShapeKind::Capsule ? VertexPlacement::Inscribed : coarse.placement;
-  const int nc = segmentsFor(shape, tolCoarse, gridPlacement);
+  if (patch.coarseSegments < 0) {
+    throw InvalidInput(w + ": coarseSegments must not be negative (0: searched), got " +
+                       std::to_string(patch.coarseSegments));
+  }
+  const int nc = patch.coarseSegments > 0 ? std::max(patch.coarseSegments, kMinSegments)
+                                          : segmentsFor(shape, tolCoarse, gridPlacement);
   // Fine segments per 2π from the chord error of near-square facets.
   const int nf = std::max(nc, segmentsEstimate(shape, tolFine));
   if (shape.kind == SmoothShapeKind::MultiSphere) {

@@ -83,7 +83,8 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
     const ShapeEntry* coarseA = sa;
     const ShapeEntry* coarseB = sb;
     PatchPair* patch = m_slot->patch.get();
-    if (patch && patch->state == PatchPair::State::Refined) {
+    if (patch && patch->state == PatchPair::State::Refined && patch->keyA == sa->key &&
+        patch->keyB == sb->key) {
       if (patch->refinedA) sa = &patch->a;
       if (patch->refinedB) sb = &patch->b;
     }

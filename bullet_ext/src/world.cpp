@@ -470,7 +470,10 @@ void ContactWorldImpl::release(PairSlot* slot) {
 //     searched (faceSeparation3: every face plane of either body against the other's vertices;
 //     for a sphere, the polyhedron's face planes against its centre; for a plane, its normal);
 //   - the patch of each refinable body is centred on that face's normal, which points from
-//     the one body to the other within a facet angle of the normal at the closest points;
+//     the one body to the other (for a face against a vertex or face, within a facet angle of
+//     the normal at the closest points; edge against edge may be farther off);
+//   - a refined or blocked pair that stays within the gap along its axis searches again every
+//     kPatchSearchEvery steps, so that a pair that has turned or slid apart is recognised;
 //   - a switch in either direction is made only at a step where the coarse and the refined
 //     polyhedra both have zero overlap, checked with the kernels themselves: the pair's φ is
 //     zero before and after, so the switch does no work;
@@ -571,7 +574,18 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
     conservativeContact(r, c, minVolume);
     return c.active || c.contained;
   };
-  const double cached = p.haveAxis ? along(p.axis_A) : -std::numeric_limits<double>::infinity();
+  double cached = p.haveAxis ? along(p.axis_A) : -std::numeric_limits<double>::infinity();
+  // A refined or blocked pair that stays near (the axis says "within the gap") searches the
+  // best axis again now and then, so that a pair that has moved apart along another axis, or
+  // turned, is recognised.
+  if (p.state != State::Coarse && !(cached > gap) &&
+      m_ledger.step - p.searchStep >= kPatchSearchEvery) {
+    Vec3 u_A;
+    const double best = bestAxis(u_A);
+    p.axis_A = u_A;
+    p.searchStep = m_ledger.step;
+    cached = std::max(cached, best);
+  }
   const ShapeEntry* ra = p.refinedA ? &p.a : sa;
   const ShapeEntry* rb = p.refinedB ? &p.b : sb;
 
@@ -580,6 +594,9 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
       // Kept within the gap along the approach axis; dropped beyond it once both are apart.
       if (!(cached > gap) || overlaps(ra, rb)) break;
       p.state = State::Coarse;
+      p.a = ShapeEntry();
+      p.b = ShapeEntry();
+      p.refinedA = p.refinedB = false;
       break;
     case State::Blocked:
       if (cached > gap) p.state = State::Coarse;
@@ -590,8 +607,9 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
       const double separation = bestAxis(u_A);
       p.axis_A = u_A;
       p.haveAxis = true;
+      p.searchStep = m_ledger.step;
       if (separation > gap) break;
-      if (separation <= 0 && overlaps(sa, sb)) {
+      if (!(separation > 0) && overlaps(sa, sb)) {
         p.state = State::Blocked;
         warn(
             "refined patches: a pair came within the refinement gap already overlapping (it "
@@ -616,6 +634,9 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
           patch.halfAngle = std::min(3.0 * std::sqrt(2.0 * delta / e.curvatureRadius) + facet,
                                      0.5 * 3.14159265358979323846);
         }
+        // The coarse grid is the shape's own (the world's coarse polyhedron), not searched again;
+        // capsules and multi-spheres choose theirs for inscribed patches.
+        if (!e.patchInscribed) patch.coarseSegments = e.segments;
         const double coarseTolerance = e.tolerance / e.polyhedron.size;
         for (;;) {
           try {
@@ -624,9 +645,10 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
             out.polyhedron = std::move(t.polyhedron);
             out.tolerance = t.patchTolerance * t.size;
             break;
-          } catch (const InvalidInput&) {
+          } catch (const InvalidInput& error) {
             // Beyond the capacity: the finest patch that fits.
-            if (!(patch.tolerance < coarseTolerance)) throw;
+            const bool capacity = std::string(error.what()).find("capacity") != std::string::npos;
+            if (!capacity || !(patch.tolerance < coarseTolerance)) throw;
             patch.tolerance = std::min(2.0 * patch.tolerance, coarseTolerance);
             warn(
                 "refined patches: a patch at the tolerance def.patchDepth asks for exceeds the "
@@ -642,17 +664,27 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
       };
       p.keyA = sa->key;
       p.keyB = sb->key;
+      const btCollisionShape* building = nullptr;
       try {
         p.refinedA = refineA;
         p.refinedB = refineB;
-        if (refineA) refine(*sa, u_A, p.a);
-        if (refineB) refine(*sb, Vec3(-(X_AB.R.transpose() * u_A)), p.b);
-      } catch (const InvalidInput& e) {
+        if (refineA) {
+          building = sa->refinable;
+          refine(*sa, u_A, p.a);
+        }
+        if (refineB) {
+          building = sb->refinable;
+          refine(*sb, Vec3(-(X_AB.R.transpose() * u_A)), p.b);
+        }
+      } catch (const InvalidInput&) {
         p.state = State::Blocked;
         p.refinedA = p.refinedB = false;
-        warn(std::string(
-                 "refined patches: no patch could be made, the pair keeps the coarse polyhedra: ") +
-             e.what());
+        p.a = ShapeEntry();
+        p.b = ShapeEntry();
+        // One message per shape kind, not per direction.
+        const btCollisionShape* failed = building;
+        warn(std::string("refined patches: no patch could be made for a ") + failed->getName() +
+             " within the polyhedron capacity; the pair keeps the coarse polyhedra");
         break;
       }
       ra = p.refinedA ? &p.a : sa;

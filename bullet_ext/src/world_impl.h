@@ -89,7 +89,11 @@ struct PatchPair {
   bool inContact = false;       // the pair overlapped at the last force stage
   Vec3 axis_A = Vec3::UnitZ();  // the last best separating axis, A's frame, from A to B
   bool haveAxis = false;
+  long searchStep = 0;  // the step that found it
 };
+
+// Steps between searches of the best axis by a refined or blocked pair that stays near.
+inline constexpr long kPatchSearchEvery = 16;
 
 // Everything a pair keeps between steps: the friction springs, the resolved material and,
 // for the penetration method, a private manifold that no solver sees.

@@ -12,6 +12,8 @@
 //                                error: R 0.1, half lengths 0.15 and 0.12, depth 0.01 R, coarse
 //                                0.02, patch 4e-4 over 3a/R; each patch off the contact by up
 //                                to a/R), one refined pair per pose
+//   BM_Tessellated/refine_cylinder_patch/<0|1>  tessellateRefined for that cylinder's patch, the
+//                                coarse grid searched (0) or given (1, as the world does)
 //
 // Poses: 256 per benchmark from a fixed seed, A at a random world pose, B at a random
 // direction with a penetration of 1 % / 10 % of the size along it (bisected on first touch).
@@ -189,6 +191,27 @@ void BM_CylindersCrossed(benchmark::State& st) {
   st.counters["faces"] = cyl.numFaces();
 }
 
+// Making one refined patch, as a world pair does when it comes within the gap: the study's
+// cylinder and patch (coarse 0.02, patch 4e-4 over 3a/R), its coarse grid searched again
+// (arg 0) or given as the coarse tessellation's segments (arg 1, what the world passes).
+void BM_RefineCylinderPatch(benchmark::State& st) {
+  const double R = 0.1, h = 0.15, d = 0.01 * R;
+  TessellationDef coarse = defaultTessellationDef();
+  coarse.tolerance = 0.02;
+  RefinementDef patch = defaultRefinementDef();
+  patch.tolerance = 4e-4;
+  patch.halfAngle = 3 * std::sqrt(R * d) / R;
+  patch.direction = Vec3(0.3, -1.0, 0.1).normalized();
+  if (st.range(0) == 1) patch.coarseSegments = tessellate(cylinderShape(R, h), coarse).segments;
+  int faces = 0;
+  for (auto _ : st) {
+    const Tessellation t = tessellateRefined(cylinderShape(R, h), coarse, patch);
+    faces = t.polyhedron.numFaces();
+    benchmark::DoNotOptimize(faces);
+  }
+  st.counters["faces"] = faces;
+}
+
 void BM_CylindersCrossedPatch(benchmark::State& st) {
   const ContactDef def = fullDef();
   const double R = 0.1, h = 0.15, d = 0.01 * R, D = 2 * R - d;
@@ -198,6 +221,7 @@ void BM_CylindersCrossedPatch(benchmark::State& st) {
   RefinementDef patch = defaultRefinementDef();
   patch.tolerance = 4e-4;
   patch.halfAngle = 3 * aR;
+  patch.coarseSegments = tessellate(cylinderShape(R, h), coarse).segments;  // the same for 0.8 h
   const Mat3 toX = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()).toRotationMatrix();
   const Mat3 toY = Eigen::AngleAxisd(-M_PI / 2, Vec3::UnitX()).toRotationMatrix();
   std::mt19937 rng(5);
@@ -234,6 +258,11 @@ BENCHMARK(BM_SphereBox)->Name("BM_Sphere/sphere_box")->Arg(10)->Arg(1);
 BENCHMARK(BM_BoxBoxRef)->Name("BM_Overlap3D/box_box_ref")->Arg(10)->Arg(1);
 BENCHMARK(BM_CylindersCrossed)->Name("BM_Tessellated/cylinder_crossed")->Arg(24)->Arg(48)->Arg(96);
 BENCHMARK(BM_CylindersCrossedPatch)->Name("BM_Tessellated/cylinder_crossed_patch");
+BENCHMARK(BM_RefineCylinderPatch)
+    ->Name("BM_Tessellated/refine_cylinder_patch")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

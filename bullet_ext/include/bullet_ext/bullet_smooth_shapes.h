@@ -49,8 +49,9 @@ Tessellation makeSmoothPolyhedron(const btCollisionShape& shape,
                                   const TessellationDef& def = defaultTessellationDef());
 
 // The tessellation refined in a patch about patch.direction, given in the shape's frame
-// (tessellateRefined; throws InvalidInput). The coarse part is that of makeSmoothPolyhedron
-// with the same coarse definition.
+// (tessellateRefined; throws InvalidInput). Outside the patch it meets the coarse
+// definition's tolerance on tessellateRefined's own grid (for spheres and ellipsoids a grid
+// with its pole on the patch), not necessarily makeSmoothPolyhedron's polyhedron.
 Tessellation makeRefinedSmoothPolyhedron(const btCollisionShape& shape,
                                          const TessellationDef& coarse, const RefinementDef& patch);
 

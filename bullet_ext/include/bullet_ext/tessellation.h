@@ -156,6 +156,8 @@ struct RefinementDef {
   Vec3 direction = Vec3::UnitZ();  // outward normal at the patch centre, shape frame
   double halfAngle = 0.3;          // radians, in (0, π)
   double tolerance = 0.0;          // inside the patch, relative to size; 0: automatic
+  int coarseSegments = 0;          // the coarse grid's segments (Tessellation::segments of
+                                   // tessellate(shape, coarse)); 0: searched from coarse
 };
 RefinementDef defaultRefinementDef();
 Tessellation tessellateRefined(const SmoothShape& shape, const TessellationDef& coarse,

@@ -121,9 +121,10 @@ struct WorldContactDef {
   // bodies are again farther apart than the gap. Energy: the pair's potential φ(V) depends
   // only on its own two polyhedra, and every switch happens at a step where neither the
   // coarse nor the refined polyhedra overlap (checked; φ = 0 on both sides of the switch), so
-  // no energy is made or lost. A pair that arrives overlapping (faster than the gap per step)
-  // keeps the coarse polyhedra for that contact and is reported in warnings(); so is a patch
-  // beyond the polyhedron capacity (the finest that fits is used, or none). The patch is
+  // no energy is made or lost (except when a shape's scaling changes: its pairs drop their
+  // patches at once, the shape having changed). A pair that arrives overlapping (faster than the
+  // gap per step) keeps the coarse polyhedra for that contact and is reported in warnings(); so is
+  // a patch beyond the polyhedron capacity (the finest that fits is used, or none). The patch is
   // fixed to the bodies while in contact: a contact that rolls or slides out of it is served
   // by the coarse facets. Pairs with a triangle mesh or height field, and the penetration
   // method's pairs, keep the coarse ones.
