@@ -3,6 +3,7 @@
 // the force of a shallow contact then matches the exact shape where the coarse polyhedron
 // misses it, the switches make no energy, and a pair that arrives overlapping keeps the
 // coarse polyhedra with a warning.
+#include <bullet_ext/bullet_smooth_shapes.h>
 #include <bullet_ext/world.h>
 #include <gtest/gtest.h>
 
@@ -375,6 +376,55 @@ TEST(RefinedPatches, APatchThatCannotBeMadeKeepsTheCoarsePolyhedron) {
   ASSERT_FALSE(cw->warnings().empty());
   EXPECT_NE(cw->warnings().back().find("no patch could be made"), std::string::npos) << cw->warnings().back();
   RecordProperty("seconds", sci(seconds));
+}
+
+// Within the gap the coarse polyhedron may be apart while the refined one already overlaps
+// (its vertices stick out farther where a coarse face points down): the pair then keeps the
+// coarse polyhedron, with a warning, rather than switch at a nonzero overlap. The pose is
+// found from the same two polyhedra the world makes.
+TEST(RefinedPatches, RefinedAlreadyOverlappingKeepsTheCoarsePolyhedron) {
+  btCylinderShapeZ shape(btVector3(kR, kR, kL));
+  TessellationDef coarse = defaultTessellationDef();
+  const Tessellation t = makeSmoothPolyhedron(shape, coarse);
+  const double depth = 0.01 * kR, size = std::sqrt(kR * kR + kL * kL);
+  double spin = 0.0, height = 0.0;
+  bool found = false;
+  for (int k = 0; k < 64 && !found; ++k) {
+    spin = 0.0173 + k * 2 * M_PI / 64;
+    // The plane's normal in the cylinder's frame, and each polyhedron's lowest vertex along it.
+    const Vec3 n = Eigen::AngleAxisd(spin, Vec3::UnitZ()).toRotationMatrix().transpose() * Vec3::UnitY();
+    RefinementDef patch = defaultRefinementDef();
+    patch.direction = -n;
+    patch.tolerance = tessellationTolerance(0.0, depth / size, VertexPlacement::VolumePreserving);
+    patch.halfAngle = 0.5;
+    patch.coarseSegments = t.segments;
+    const Tessellation r = makeRefinedSmoothPolyhedron(shape, coarse, patch);
+    double lowCoarse = 1e300, lowRefined = 1e300;
+    for (const Vec3& v : t.polyhedron.vertices) lowCoarse = std::min(lowCoarse, n.dot(v));
+    for (const Vec3& v : r.polyhedron.vertices) lowRefined = std::min(lowRefined, n.dot(v));
+    if (lowRefined < lowCoarse - 2e-6) {
+      found = true;
+      height = -0.5 * (lowCoarse + lowRefined);  // the plane between the two
+    }
+  }
+  ASSERT_TRUE(found) << "no spin with the refined polyhedron below the coarse one";
+  BulletWorld W;
+  W.addPlane(btVector3(0, 1, 0), 0);
+  W.add(new btCylinderShapeZ(btVector3(kR, kR, kL)), 1.0,
+        pose(btVector3(0.01, height, -0.02), btQuaternion(btVector3(0, 0, 1), spin)))
+      ->setActivationState(DISABLE_DEACTIVATION);
+  WorldContactDef def = defaultWorldContactDef();
+  def.potential = linearPotential(kKn);
+  def.refinePatches = true;
+  def.patchDepth = depth / size;
+  def.patchHalfAngle = 0.5;
+  auto cw = install(W.world(), def);
+  W.world().stepSimulation(1e-6, 0, 1e-6);
+  EXPECT_EQ(cw->ledger().contacts, 0) << "the coarse polyhedron is apart";
+  EXPECT_EQ(cw->ledger().refinedPairs, 0);
+  ASSERT_EQ(cw->warnings().size(), 1u);
+  EXPECT_NE(cw->warnings()[0].find("refined polyhedra of a pair already overlapped"), std::string::npos)
+      << cw->warnings()[0];
 }
 
 // Bad patch settings are rejected at install, naming the field.
