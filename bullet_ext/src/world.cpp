@@ -684,7 +684,8 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
         // One message per shape kind, not per direction.
         const btCollisionShape* failed = building;
         warn(std::string("refined patches: no patch could be made for a ") + failed->getName() +
-             " within the polyhedron capacity; the pair keeps the coarse polyhedra");
+             " (beyond the polyhedron capacity even at the coarse tolerance); the pair keeps "
+             "the coarse polyhedra");
         break;
       }
       ra = p.refinedA ? &p.a : sa;
