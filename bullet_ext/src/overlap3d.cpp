@@ -872,29 +872,6 @@ Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane
   return out;
 }
 
-bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
-  if (boundsApart(A, B, X_AB)) return true;
-  // Step 3 of the early-out: every face plane of both bodies as a separating axis, the other
-  // body wholly on or outside it.
-  const double tol = kPlaneTolerance * std::max(A.size, B.size);
-  const Mat3 Rt = X_AB.R.transpose();
-  for (const Plane3& pl : A.planes) {
-    const Vec3 n_B = Rt * pl.n;  // the plane in B: n_B·x ≥ d - n·p
-    const double d = pl.d - pl.n.dot(X_AB.p);
-    bool allOut = true;
-    for (const Vec3& v : B.vertices) allOut = allOut && n_B.dot(v) - d >= -tol;
-    if (allOut) return true;
-  }
-  for (const Plane3& pl : B.planes) {
-    const Vec3 n = X_AB.R * pl.n;
-    const double d = pl.d + n.dot(X_AB.p);
-    bool allOut = true;
-    for (const Vec3& v : A.vertices) allOut = allOut && n.dot(v) - d >= -tol;
-    if (allOut) return true;
-  }
-  return false;
-}
-
 FaceSeparation3 faceSeparation3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
                                 const Pose3& X_AB) {
   FaceSeparation3 out;
@@ -917,6 +894,12 @@ FaceSeparation3 faceSeparation3(const ConvexPolyhedron& A, const ConvexPolyhedro
     if (lo > out.separation) out = {lo, -n_A};
   }
   return out;
+}
+
+// Step 3 of the early-out: a face plane of either body with the other wholly on or outside it.
+bool provablySeparated3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB) {
+  if (boundsApart(A, B, X_AB)) return true;
+  return faceSeparation3(A, B, X_AB).separation >= -kPlaneTolerance * std::max(A.size, B.size);
 }
 
 Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,

@@ -462,6 +462,17 @@ void ContactWorldImpl::release(PairSlot* slot) {
   }
 }
 
+namespace {
+// A plane given in F's frame (its solid side n·x ≤ d), expressed in G's frame.
+Plane3 planeInFrame(const Plane3& plane_F, const Pose3& X_WF, const Pose3& X_WG) {
+  const Vec3 n_W = X_WF.R * plane_F.n;
+  Plane3 p;
+  p.n = X_WG.R.transpose() * n_W;
+  p.d = plane_F.d + n_W.dot(X_WF.p - X_WG.p);
+  return p;
+}
+}  // namespace
+
 // Adaptive patches. The switching rule (WorldContactDef::refinePatches):
 //   - distances are bounded from below by separations along an axis u from A to B: the least
 //     u·x over B less the greatest over A (any unit axis gives a lower bound). The pair keeps
@@ -509,12 +520,9 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
   const Pose3 X_WA = toPose(X_WA_bt), X_WB = toPose(X_WB_bt);
   const Pose3 X_AB = relativePose(X_WA, X_WB);
   // The plane in A's frame (n·x ≤ d solid): the direction from A to it is -n.
-  Vec3 n_A = Vec3::Zero();
-  double d_A = 0.0;
-  if (sb->kind == Kind::Plane) {
-    n_A = X_WA.R.transpose() * (X_WB.R * sb->plane.n);
-    d_A = sb->plane.d + (X_WB.R * sb->plane.n).dot(X_WB.p - X_WA.p);
-  }
+  const Plane3 plane_A = sb->kind == Kind::Plane ? planeInFrame(sb->plane, X_WB, X_WA) : Plane3();
+  const Vec3& n_A = plane_A.n;
+  const double d_A = plane_A.d;
   // The separation along u (A's frame, from A to B); for a plane, A's lowest vertex above it.
   auto along = [&](const Vec3& u) {
     double hiA = sa->kind == Kind::Sphere ? sa->radius : -std::numeric_limits<double>::infinity();
@@ -692,6 +700,9 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
       rb = p.refinedB ? &p.b : sb;
       if (overlaps(ra, rb)) {
         p.state = State::Blocked;
+        p.refinedA = p.refinedB = false;
+        p.a = ShapeEntry();
+        p.b = ShapeEntry();
         warn(
             "refined patches: the refined polyhedra of a pair already overlapped within the "
             "refinement gap; it keeps the coarse polyhedra for this contact (a larger "
@@ -901,12 +912,7 @@ void ContactWorldImpl::conservativeContact(const PairRecord& r, Contact3& c,
   const Pose3 X_WB = toPose(r.X_WB);
   using Kind = ShapeEntry::Kind;
   // The plane as the world sees it, and in A's frame.
-  auto planeIn = [&](const Pose3& X_WF) {
-    Plane3 p;
-    p.n = X_WF.R.transpose() * (X_WB.R * B.plane.n);
-    p.d = B.plane.d + (X_WB.R * B.plane.n).dot(X_WB.p - X_WF.p);
-    return p;
-  };
+  auto planeIn = [&](const Pose3& X_WF) { return planeInFrame(B.plane, X_WB, X_WF); };
   if (r.kind == PairKind::Mpr) {
     mprContact(r, c);
     minVolume = A.polyhedron.volume;
