@@ -399,18 +399,24 @@ TEST(OverlapHalfspace, AgreesWithHugeBoxAndGradient) {
 
 // Two boxes take their own path (clipped in each other's frame); the same boxes built as
 // hulls of their corners take the general one. Both must agree on every output.
+// The box path clips A's side only when O comes near both planes of one of A's axes; the
+// poses run from depth 1e-4 to 1 of the size, so both branches are reached (checked).
 TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
   std::mt19937 rng(68);
   const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.7)), B = makeBox(Vec3(0.4, 0.6, 0.25));
   const ConvexPolyhedron hA = makeConvexHull(A.vertices), hB = makeConvexHull(B.vertices);
   ASSERT_TRUE(A.isBox && !hA.isBox);
+  long both = 0;
   for (int trial = 0; trial < 200; ++trial) {
     const double frac = std::pow(10.0, -4.0 + 4.0 * (trial % 9) / 8.0);
     const Pose3 X = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
     for (const bool volume : {true, false}) {
       OverlapQuery3 q;
       q.volume = volume;
-      const Overlap3 o = computeOverlap3(A, B, X, q), g = computeOverlap3(hA, hB, X, q);
+      const long before = internal::boxBothSidesCount();
+      const Overlap3 o = computeOverlap3(A, B, X, q);
+      both += internal::boxBothSidesCount() - before;
+      const Overlap3 g = computeOverlap3(hA, hB, X, q);
       ASSERT_EQ(o.overlapping, g.overlapping) << trial;
       EXPECT_EQ(o.contained, g.contained) << trial;
       const double s = o.area_A + o.area_B;
@@ -421,6 +427,39 @@ TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
       EXPECT_LE((o.M_A - g.M_A).norm(), 1e-12 * s) << trial;
       EXPECT_LE((o.M_B - g.M_B).norm(), 1e-12 * s) << trial;
       EXPECT_NEAR(o.area_B, g.area_B, 1e-12 * s) << trial;
+      EXPECT_NEAR(o.area_A, g.area_A, 1e-12 * s) << trial;
+    }
+  }
+  // 200 calls with the volume: some, not most, clipped both sides.
+  EXPECT_GT(both, 0);
+  EXPECT_LT(both, 100);
+}
+
+// Poses where O reaches both planes of an axis of each box, so that both sides are clipped in
+// either order: two bars crossed like a plus sign (O spans A's width in y and B's in x), flat
+// and tilted, against the general path.
+TEST(Overlap3DBoxes, CrossedBarsClipBothSides) {
+  const ConvexPolyhedron A = makeBox(Vec3(0.9, 0.2, 0.25)), B = makeBox(Vec3(0.2, 0.8, 1.0 / 3));
+  const ConvexPolyhedron hA = makeConvexHull(A.vertices), hB = makeConvexHull(B.vertices);
+  const Pose3 poses[] = {
+      {Mat3(Eigen::AngleAxisd(0.01, Vec3(0.3, 1.0, 0.2).normalized())), Vec3(0.05, 0.02, 0.55)},
+      {Mat3(Eigen::AngleAxisd(0.4, Vec3(0.1, 0.2, 1.0).normalized())), Vec3(-0.03, 0.01, 0.4)}};
+  for (const Pose3& X_AB : poses) {
+    for (const bool swap : {false, true}) {
+      const ConvexPolyhedron& P = swap ? B : A;
+      const ConvexPolyhedron& Q = swap ? A : B;
+      const Pose3 X = swap ? X_AB.inverse() : X_AB;
+      const long before = internal::boxBothSidesCount();
+      const Overlap3 o = computeOverlap3(P, Q, X);
+      const Overlap3 g = computeOverlap3(swap ? hB : hA, swap ? hA : hB, X);
+      EXPECT_EQ(internal::boxBothSidesCount() - before, 1) << swap;
+      ASSERT_TRUE(o.overlapping && g.overlapping) << swap;
+      const double s = o.area_A + o.area_B;
+      EXPECT_NEAR(o.volume, g.volume, 1e-12 * A.volume) << swap;
+      EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-10) << swap;
+      EXPECT_LE((o.S_B - g.S_B).norm(), 1e-12 * s) << swap;
+      EXPECT_LE((o.M_B - g.M_B).norm(), 1e-12 * s) << swap;
+      EXPECT_NEAR(o.area_A, g.area_A, 1e-12 * s) << swap;
     }
   }
 }

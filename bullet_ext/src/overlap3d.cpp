@@ -722,15 +722,21 @@ uint32_t boxOutsideMask(const Vec3& v, const Vec3& h, Inside inside) {
   return m;
 }
 
+// The polygons of G_B for two boxes, kept until the reference point is chosen.
+struct BoxPolygons {
+  static constexpr int kCap = 4 + 6 + 1;  // a quad gains at most one vertex per plane
+  int count = 0;
+  int size[6];
+  Vec3 normal[6];
+  Vec3 v[6][kCap];
+};
+
 // Clip the faces of box P in `faces` (vertices v, in the other box Q's frame, with outside
-// masks `out` against Q's faces) by Q's planes and integrate them; R_QP turns P's face normals
-// into Q.
+// masks `out` against Q's faces) by Q's planes into `polys`; R_QP turns P's face normals into Q.
 template <class Inside>
 void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, const uint32_t* out,
-                  const Mat3& R_QP, const Vec3& hQ, Inside inside, Integrator& integ,
-                  SideSums& side, bool volume) {
-  constexpr int kCap = 4 + 6 + 1;  // a quad gains at most one vertex per plane
-  Vec3 bufA[kCap], bufB[kCap];
+                  const Mat3& R_QP, const Vec3& hQ, Inside inside, BoxPolygons& polys) {
+  Vec3 buf[BoxPolygons::kCap];
   for (; faces; faces &= faces - 1) {
     const int f = __builtin_ctz(faces);
     const int* idx = P.face(f);
@@ -740,21 +746,84 @@ void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, cons
       all &= out[idx[i]];
     }
     if (all) continue;
-    Vec3* cur = bufA;
-    Vec3* next = bufB;
+    // Clip back and forth between the output slot and buf, ending in the slot.
+    Vec3* slot = polys.v[polys.count];
+    const int planes = __builtin_popcount(any);
+    Vec3* cur = (planes & 1) ? buf : slot;
+    Vec3* next = (planes & 1) ? slot : buf;
     for (int i = 0; i < 4; ++i) cur[i] = v[idx[i]];
     int n = 4;
     while (any && n >= 3) {
       const int k = __builtin_ctz(any);
       any &= any - 1;
-      n = clipByPlane(cur, n, next, kCap, boxPlane(k, hQ), inside);
+      n = clipByPlane(cur, n, next, BoxPolygons::kCap, boxPlane(k, hQ), inside);
       std::swap(cur, next);
     }
-    if (n >= 3) {
-      const Vec3 normal = ((f & 1) ? 1.0 : -1.0) * R_QP.col(f >> 1);
-      integ.add(cur, n, normal, side, volume);
+    if (n < 3) continue;
+    if (cur != slot) std::copy(cur, cur + n, slot);
+    polys.size[polys.count] = n;
+    polys.normal[polys.count] = ((f & 1) ? 1.0 : -1.0) * R_QP.col(f >> 1);
+    ++polys.count;
+  }
+}
+
+void integrate(const BoxPolygons& polys, Integrator& integ, SideSums& side, bool volume) {
+  for (int i = 0; i < polys.count; ++i)
+    integ.add(polys.v[i], polys.size[i], polys.normal[i], side, volume);
+}
+
+// Two-box calls that clipped both sides (internal::boxBothSidesCount).
+std::atomic<long> gBoxBothSides{0};
+
+// G_A of two boxes from G_B alone, when it lies on at most one face of A per axis.
+// ∂O is G_B plus the caps: the parts of A's faces inside B, each on a plane of A. The cone
+// sums (V, ∫x dV) take every polygon's cone to the reference point, and a cap whose plane
+// holds the reference point has a flat cone: it adds nothing. A cap of positive area has
+// vertices of O on its plane, so when, for each axis i, O's vertices do not come near both
+// planes x_i = ±h_i, the caps lie on at most one plane per axis. Those planes meet in a point
+// c (c_i = ±h_i, and for an axis whose planes O comes near neither, any value: the middle of
+// O's extent keeps c near O), and with the reference point at c the cone sums of G_B alone
+// are those of ∂O. O's vertices are G_B's and A's vertices inside B: every other vertex of O
+// (B's inside A, B's edges through A's faces, A's edges through B's faces) is a vertex of
+// G_B. The margin m only makes "near" generous; an axis wrongly called near costs nothing,
+// since the caps on its other plane are still empty.
+// The area sums follow by closure (∂O is closed: S_A = -S_B, and about any point
+// M_A = -M_B), and the caps on the face of axis i have area |S_B,i|.
+// Returns false (nothing written) when some axis comes near both planes.
+bool boxCapsThroughOnePoint(const BoxPolygons& polys, const uint32_t* outA, const Vec3& hA,
+                            double m, Integrator& integ, SideSums& sideA, SideSums& sideB) {
+  if (polys.count == 0) return false;
+  Vec3 lo = polys.v[0][0], hi = lo;
+  for (int i = 0; i < polys.count; ++i) {
+    for (int j = 0; j < polys.size[i]; ++j) {
+      lo = lo.cwiseMin(polys.v[i][j]);
+      hi = hi.cwiseMax(polys.v[i][j]);
     }
   }
+  // A's vertices inside B (vertex i is ± h by the bits of i, as in makeBox).
+  for (int i = 0; i < 8; ++i) {
+    if (outA[i]) continue;
+    const Vec3 x((i & 1) ? hA.x() : -hA.x(), (i & 2) ? hA.y() : -hA.y(),
+                 (i & 4) ? hA.z() : -hA.z());
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  Vec3 c;
+  bool capped[3];
+  for (int i = 0; i < 3; ++i) {
+    const bool plus = hi[i] > hA[i] - m, minus = lo[i] < -hA[i] + m;
+    if (plus && minus) return false;
+    capped[i] = plus || minus;
+    c[i] = plus ? hA[i] : minus ? -hA[i] : 0.5 * (lo[i] + hi[i]);
+  }
+  integ.haveRef = true;
+  integ.ref = c;
+  integrate(polys, integ, sideB, true);
+  sideA.S = -sideB.S;
+  sideA.M = -sideB.M;
+  sideA.area = 0.0;
+  for (int i = 0; i < 3; ++i) sideA.area += capped[i] ? std::abs(sideB.S[i]) : 0.0;
+  return true;
 }
 
 Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
@@ -786,29 +855,41 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   // One plane with the other box wholly outside: apart or touching. Only the faces whose
   // planes the other box crosses can meet it (as for small bodies).
   if (allB || allA) return {};
+  BoxPolygons polysB;
+  boxClipFaces(B, anyA, vB, outB, R, hA, InsideB{tol}, polysB);
   Integrator integ;
   SideSums sideA, sideB;
-  boxClipFaces(B, anyA, vB, outB, R, hA, InsideB{tol}, integ, sideB, query.volume);
-  if (query.volume) {
-    // A's side in B, about the same reference point.
-    Integrator integB;
-    SideSums sideA_B;
-    if (integ.haveRef) {
-      integB.haveRef = true;
-      integB.ref = Rt * integ.ref + p_BAo;
-    }
-    boxClipFaces(A, anyB, vA, outA, Rt, hB, InsideA{tol}, integB, sideA_B, true);
-    if (!integ.haveRef && integB.haveRef) {
-      integ.haveRef = true;
-      integ.ref = X_AB * integB.ref;
-    }
-    integ.V += integB.V;
-    integ.firstMoment += R * integB.firstMoment;
-    sideA.S = R * sideA_B.S;
-    sideA.M = R * sideA_B.M;
-    sideA.ac = R * sideA_B.ac;
-    sideA.area = sideA_B.area;
+  if (!query.volume) {
+    integrate(polysB, integ, sideB, false);
+    return finishOverlap(A, B, query, integ, sideA, sideB);
   }
+  // Shallow contacts: G_B alone (above). Otherwise A's side too.
+  if (boxCapsThroughOnePoint(polysB, outA, hA, kCullPad * std::max(A.size, B.size), integ, sideA,
+                             sideB)) {
+    return finishOverlap(A, B, query, integ, sideA, sideB);
+  }
+  gBoxBothSides.fetch_add(1, std::memory_order_relaxed);
+  integrate(polysB, integ, sideB, true);
+  // A's side in B, about the same reference point.
+  BoxPolygons polysA;
+  boxClipFaces(A, anyB, vA, outA, Rt, hB, InsideA{tol}, polysA);
+  Integrator integB;
+  SideSums sideA_B;
+  if (integ.haveRef) {
+    integB.haveRef = true;
+    integB.ref = Rt * integ.ref + p_BAo;
+  }
+  integrate(polysA, integB, sideA_B, true);
+  if (!integ.haveRef && integB.haveRef) {
+    integ.haveRef = true;
+    integ.ref = X_AB * integB.ref;
+  }
+  integ.V += integB.V;
+  integ.firstMoment += R * integB.firstMoment;
+  sideA.S = R * sideA_B.S;
+  sideA.M = R * sideA_B.M;
+  sideA.ac = R * sideA_B.ac;
+  sideA.area = sideA_B.area;
   return finishOverlap(A, B, query, integ, sideA, sideB);
 }
 
@@ -821,6 +902,10 @@ LargeScratch& largeScratch() {
 
 long internal::volumeBoundApartCount() {
   return gVolumeBoundApart.load(std::memory_order_relaxed);
+}
+
+long internal::boxBothSidesCount() {
+  return gBoxBothSides.load(std::memory_order_relaxed);
 }
 
 void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {

@@ -1,7 +1,7 @@
 // Test access to the 3D overlap kernel's instruction-set paths. The kernel picks the widest
 // path the processor has (AVX2, else SSE2, else scalar) once, at run time; a test can force the
-// portable path (SSE2 or scalar) to check that every path gives the same bits. A counter
-// shows which calls took one rare branch.
+// portable path (SSE2 or scalar) to check that every path gives the same bits. Counters show
+// which calls took a branch that the tests must reach.
 #pragma once
 
 namespace bullet_ext::internal {
@@ -15,5 +15,9 @@ void setPlaneMaskPath(PlaneMaskPath path);
 // step (a culled volume too large to be exact without a witness) since the program started,
 // so that a test can show it reaches that branch.
 long volumeBoundApartCount();
+
+// How many two-box calls with the volume clipped A's side too, because O came near both
+// planes of one of A's axes (boxCapsThroughOnePoint failed), since the program started.
+long boxBothSidesCount();
 
 }  // namespace bullet_ext::internal

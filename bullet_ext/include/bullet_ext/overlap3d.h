@@ -17,7 +17,11 @@
 //   1-2. early-out: bounding spheres, then the 15-axis test of the bounding boxes;
 //   3. which faces can take part. For boxes and small bodies, a face whose plane no vertex of
 //      the other body crosses cannot meet it. Two boxes (makeBox) are clipped in each other's
-//      frame, where a plane distance is one subtraction. Bodies of at most 64 faces test every face
+//      frame, where a plane distance is one subtraction, and when O's vertices come near at
+//      most one face of A per axis (the usual shallow contact), A's side is not clipped at all:
+//      the reference point is put where those faces' planes meet, so that their polygons add
+//      nothing to V and the centroid, and S_A = -S_B, M_A = -M_B by closure (derivation above
+//      boxCapsThroughOnePoint). Bodies of at most 64 faces test every face
 //      plane against every vertex of the other body (a separating-plane early-out whose outcome
 //      also says which planes can cut which face), and when A and B meet only the planes of faces
 //      that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
