@@ -307,6 +307,36 @@ TEST(SpherePolyhedron, RollingOverAnEdgeIsSmooth) {
   EXPECT_LT(worstJump, 0.02);
 }
 
+// Regression: the sphere's circle on a face plane passing through a vertex of the face. The
+// outside angle of the arc between the two cuts beside the vertex is 0 or 2π by the sign of a
+// round-off-sized atan2 when read from its ends; the kernel sums the pieces' own angles
+// there. V is C¹ in the centre, so V at such a centre lies within O(ε²) of the mean of two
+// centres ε to either side (a 2π slip changes V by a cap's worth).
+TEST(SpherePolyhedron, CircleThroughAVertexKeepsVolumeContinuous) {
+  const Vec3 h(0.7, 1.0 / 3, 0.45);
+  const ConvexPolyhedron box = makeBox(h);
+  const double R = 0.35;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> angle(0.15, kPi / 2 - 0.15), depth(0.02, 0.3);
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    // The circle on the top face z = h_z has radius ρ and passes through the vertex h.
+    const double t = depth(rng), rho = std::sqrt(t * (2 * R - t)), a = angle(rng);
+    const Vec3 foot = h - rho * Vec3(std::cos(a), std::sin(a), 0.0);
+    const Vec3 c = foot - (R - t) * Vec3::UnitZ();
+    const Vec3 w = Vec3(0.3, -0.5, 0.8).normalized();
+    const double eps = 1e-7;
+    const Overlap3 o = computeOverlapPolyhedronSphere(box, R, c);
+    const Overlap3 p = computeOverlapPolyhedronSphere(box, R, c + eps * w);
+    const Overlap3 m = computeOverlapPolyhedronSphere(box, R, c - eps * w);
+    if (!o.overlapping || !p.overlapping || !m.overlapping) continue;
+    ++checked;
+    EXPECT_NEAR(o.volume, 0.5 * (p.volume + m.volume), 1e-9 * o.volume) << trial;
+    expectVecNear(o.S_A, 0.5 * (p.S_A + m.S_A), 1e-6 * o.S_A.norm(), "S_A");
+  }
+  EXPECT_GT(checked, 250);
+}
+
 // Forces through the sphere's centre; the same contact in both orders.
 TEST(SpherePolyhedron, ContactIsOneLineThroughTheCentre) {
   std::mt19937 rng(3);

@@ -170,7 +170,8 @@ Overlap3 computeOverlapSphereHalfspace(double rA, const Plane3& plane_A) {
 // Face integrals. For a weight w(r) of the distance r from the foot, Green's theorem in the
 // face plane gives ∫_f w dA = ∮_{∂f} W(r) dθ with W(r) = ∫_0^r w(s) s ds (θ is the polar
 // angle about the foot, W(0) = 0). Each edge is split where it crosses the circle r = ρ:
-//   outside pieces: r clamps to ρ, W is constant and the piece gives W(ρ) Δθ;
+//   outside pieces: r clamps to ρ, W is constant and the piece gives W(ρ) Δθ (the pieces
+//                   between two inside pieces sweep the arc between them: one angle);
 //   inside pieces:  area       W = r²/2          → cross(a, b) / 2
 //                   polar mom. W = r⁴/4          → cross(a, b) (a·a + a·b + b·b) / 12
 //                   solid ang. W = sgn h - h / sqrt(r² + h²)
@@ -212,48 +213,86 @@ SphereSums sphereSums(const ConvexPolyhedron& A, double R, const Vec3& c, bool i
     basis(pl.n, e1, e2);
     const int* idx = A.face(f);
     const int m = A.faceSize(f);
-    double Af = 0.0, If = 0.0, Of = 0.0;
-    auto local = [&](int k) {
-      const Vec3 q = A.vertices[idx[k]] - c;
-      return Vec2(q.dot(e1), q.dot(e2));
-    };
-    // Each edge's pieces, outside and inside the circle.
-    Vec2 a = local(m - 1);
+    // The face about the foot, and each edge's part inside the circle, [s1, s2] (empty: 1, 1).
+    Vec2 v[kMaxFaceVertices];
+    double s1[kMaxFaceVertices], s2[kMaxFaceVertices];
     for (int k = 0; k < m; ++k) {
-      const Vec2 b = local(k);
+      const Vec3 q = A.vertices[idx[k]] - c;
+      v[k] = Vec2(q.dot(e1), q.dot(e2));
+    }
+    double Af = 0.0, If = 0.0, Of = 0.0;
+    int firstIn = -1;
+    bool footInside = true;
+    for (int k = 0; k < m; ++k) {
+      const Vec2& a = v[k == 0 ? m - 1 : k - 1];
+      const Vec2& b = v[k];
       const Vec2 d = b - a;
+      footInside = footInside && cross2(a, b) > 0.0;
       double t1 = 1.0, t2 = 1.0;
       if (!circleCut(a, d, rho2, t1, t2) || t2 <= 0.0 || t1 >= 1.0) t1 = t2 = 1.0;  // wholly outside
-      const double s1 = std::clamp(t1, 0.0, 1.0), s2 = std::clamp(t2, 0.0, 1.0);
-      const Vec2 y1 = a + s1 * d, y2 = a + s2 * d;
-      // Outside pieces [0, s1] and [s2, 1].
-      double outsideAngle = 0.0;
-      if (s1 > 0.0) outsideAngle += angleBetween(a, y1);
-      if (s2 < 1.0) outsideAngle += angleBetween(y2, b);
-      Af += 0.5 * rho2 * outsideAngle;
-      If += 0.25 * rho2 * rho2 * outsideAngle;
-      Of += outsideOmega * outsideAngle;
+      s1[k] = std::clamp(t1, 0.0, 1.0);
+      s2[k] = std::clamp(t2, 0.0, 1.0);
+      if (!(s2[k] > s1[k])) continue;
+      if (firstIn < 0) firstIn = k;
       // The inside piece [s1, s2].
-      if (s2 > s1) {
-        const double cr = cross2(y1, y2);
-        Af += 0.5 * cr;
-        If += cr * (y1.squaredNorm() + y1.dot(y2) + y2.squaredNorm()) / 12.0;
-        // sgn h Δθ - Δ atan(h s/(p₀ Q)) as one arctangent per end: with x = s/p₀ and
-        // y = |h| s/(p₀ Q), xy ≥ 0 and atan x - atan y = atan((x - y)/(1 + xy)), which is
-        //   atan( s p₀ (p₀² + s²) / ((Q + |h|)(p₀² Q + |h| s²)) ),
-        // smooth through p₀ = 0 (a piece on a line through the foot subtends nothing).
-        const Vec2 tHat = d.normalized();
-        const double p0 = cross2(y1, tHat);
-        auto F = [&](const Vec2& y) {
-          const double sy = y.dot(tHat);
-          const double Q = std::sqrt(p0 * p0 + sy * sy + h * h);
-          const double den = (Q + ah) * (p0 * p0 * Q + ah * sy * sy);
-          return den > 0 ? std::atan(sy * p0 * (p0 * p0 + sy * sy) / den) : 0.0;
-        };
-        Of += sg * (F(y2) - F(y1));
-      }
-      a = b;
+      const Vec2 y1 = a + s1[k] * d, y2 = a + s2[k] * d;
+      const double cr = cross2(y1, y2);
+      Af += 0.5 * cr;
+      If += cr * (y1.squaredNorm() + y1.dot(y2) + y2.squaredNorm()) / 12.0;
+      // sgn h Δθ - Δ atan(h s/(p₀ Q)) as one arctangent per end: with x = s/p₀ and
+      // y = |h| s/(p₀ Q), xy ≥ 0 and atan x - atan y = atan((x - y)/(1 + xy)), which is
+      //   atan( s p₀ (p₀² + s²) / ((Q + |h|)(p₀² Q + |h| s²)) ),
+      // smooth through p₀ = 0 (a piece on a line through the foot subtends nothing).
+      const Vec2 tHat = d.normalized();
+      const double p0 = cross2(y1, tHat);
+      auto F = [&](const Vec2& y) {
+        const double sy = y.dot(tHat);
+        const double Q = std::sqrt(p0 * p0 + sy * sy + h * h);
+        const double den = (Q + ah) * (p0 * p0 * Q + ah * sy * sy);
+        return den > 0 ? std::atan(sy * p0 * (p0 * p0 + sy * sy) / den) : 0.0;
+      };
+      Of += sg * (F(y2) - F(y1));
     }
+    // The outside pieces: the boundary between the end P of one inside piece and the start Q
+    // of the next stays outside the circle, and the region it cuts off with the arc from P to
+    // Q (the arc bounds f ∩ disk, counter-clockwise about the foot) holds no foot, so the
+    // angle it sweeps is that arc's, in (0, 2π): atan2 of P and Q, plus 2π when negative.
+    // Near 0 the two readings (0 and 2π) are not told apart by round-off, and the pieces'
+    // own angles are summed instead. With no inside piece the outside angle is 2π when the
+    // disk lies in the face (the foot inside it) and 0 otherwise.
+    double outsideAngle = 0.0;
+    if (firstIn < 0) {
+      outsideAngle = footInside ? 2.0 * kPi : 0.0;
+    } else {
+      int k = firstIn;
+      do {
+        // The next edge with an inside piece after k (cyclically; k itself when it is alone).
+        int j = k + 1 == m ? 0 : k + 1;
+        while (!(s2[j] > s1[j])) j = j + 1 == m ? 0 : j + 1;
+        const Vec2& ak = v[k == 0 ? m - 1 : k - 1];
+        const Vec2& aj = v[j == 0 ? m - 1 : j - 1];
+        const Vec2 P = ak + s2[k] * (v[k] - ak), Q = aj + s1[j] * (v[j] - aj);
+        const bool joined = j == (k + 1 == m ? 0 : k + 1) && s2[k] == 1.0 && s1[j] == 0.0;
+        if (!joined) {
+          double theta = angleBetween(P, Q);
+          if (std::abs(theta) < 1e-3) {
+            // Sum the pieces: P to k's end, the whole edges between, j's start to Q.
+            theta = s2[k] < 1.0 ? angleBetween(P, v[k]) : 0.0;
+            for (int i = k + 1 == m ? 0 : k + 1; i != j; i = i + 1 == m ? 0 : i + 1) {
+              theta += angleBetween(v[i == 0 ? m - 1 : i - 1], v[i]);
+            }
+            if (s1[j] > 0.0) theta += angleBetween(aj, Q);
+          } else if (theta < 0.0) {
+            theta += 2.0 * kPi;
+          }
+          outsideAngle += theta;
+        }
+        k = j;
+      } while (k != firstIn);
+    }
+    Af += 0.5 * rho2 * outsideAngle;
+    If += 0.25 * rho2 * rho2 * outsideAngle;
+    Of += outsideOmega * outsideAngle;
     out.V += h * Af / 3.0 - R * R * R * Of / 3.0;
     out.first += 0.5 * pl.n * (If - rho2 * Af);
     out.S += Af * pl.n;
