@@ -145,6 +145,9 @@ TEST(Overlap2DProperties, ClosureSwapAndBounds) {
     expectVecNear(X_AB * ba.p_AC_A, ab.p_AC_A, 1e-12, "swapped centroid");
     expectVecNear(X_AB.R * ba.S_A, ab.S_B, 1e-12 * len, "swapped S");
     EXPECT_NEAR(ba.M_A, ab.M_B - cross2(X_AB.p, ab.S_B), 1e-11 * len) << trial;
+    // G_A's length: in the swapped order it is the side that is always clipped.
+    EXPECT_NEAR(ab.length_A, ba.length_B, 1e-12 * len) << trial;
+    EXPECT_NEAR(ab.length_B, ba.length_A, 1e-12 * len) << trial;
     if (!ab.contained) {
       EXPECT_GE(ab.chainsB, 1) << trial;
     }

@@ -64,13 +64,20 @@ struct Integrator {
   }
 };
 
+// The part of one edge of ∂O on one side, with the edge's normal; `cutStart` when its start
+// was cut (a chain of ∂O on this side begins there), `cutEnd` when its end was.
+struct Piece {
+  Vec2 p0, p1;
+  Vec2 n;
+  bool cutStart, cutEnd;
+};
+
 // Clip the edges of P listed in `edges` (vertices in A's frame) by the lines of the other
-// polygon that their endpoints lie outside of. A surviving edge whose start was cut is where a
-// chain of ∂O on this side begins; one whose end was cut is where it ends.
+// polygon that their endpoints lie outside of, into `pieces` (room for nv); returns how many.
 template <int W, class Inside>
-void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>& edges,
-               const EdgeMask<W>* outside, const Line* lines, Inside inside, Integrator& integ,
-               SideSums& side, bool withArea, int* chains, Vec2* entry, Vec2* exit) {
+int clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>& edges,
+              const EdgeMask<W>* outside, const Line* lines, Inside inside, Piece* pieces) {
+  int count = 0;
   for (int i = 0; i < nv; ++i) {
     if (!edges.test(i)) continue;
     const int j = (i + 1 == nv) ? 0 : i + 1;
@@ -103,14 +110,23 @@ void clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>
       }
     }
     if (empty || !(t1 > t0)) continue;
-    const Vec2 p0 = a + t0 * (b - a);
-    const Vec2 p1 = a + t1 * (b - a);
-    integ.add(p0, p1, normals[i], side, withArea);
-    if (cutStart) {
+    pieces[count++] = {a + t0 * (b - a), a + t1 * (b - a), normals[i], cutStart, cutEnd};
+  }
+  return count;
+}
+
+// Integrate one side's pieces; count its chains, and keep the entry of the last chain to
+// begin and the exit of the last to end.
+void integrate(const Piece* pieces, int count, Integrator& integ, SideSums& side, bool withArea,
+               int* chains, Vec2* entry, Vec2* exit) {
+  for (int i = 0; i < count; ++i) {
+    const Piece& p = pieces[i];
+    integ.add(p.p0, p.p1, p.n, side, withArea);
+    if (p.cutStart) {
       ++*chains;
-      *entry = p0;
+      *entry = p.p0;
     }
-    if (cutEnd) *exit = p1;
+    if (p.cutEnd) *exit = p.p1;
   }
 }
 
@@ -191,12 +207,47 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
   SideSums sideA, sideB;
   int chainsA = 0, chainsB = 0;
   Vec2 gA = Vec2::Zero(), hA = Vec2::Zero(), g = Vec2::Zero(), h = Vec2::Zero();
-  if (query.area) {
-    clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.edgesA, fr.outA, fr.lB,
-              InsideA{tol}, integ, sideA, true, &chainsA, &gA, &hA);
+  Piece piecesB[N];
+  const int countB =
+      clipEdges(fr.vB, B.numVertices(), fr.nB, fr.edgesB, fr.outB, fr.lA, InsideB{tol}, piecesB);
+  if (!query.area) {
+    integrate(piecesB, countB, integ, sideB, false, &chainsB, &g, &h);
+  } else {
+    // G_B as one chain from g to h: G_A runs from h along A's boundary to g through A's
+    // vertices inside B. With none, G_A is one segment on one edge line through g; with one,
+    // v, it lies on the two lines through v. Either way the reference point r (g, or v) lies
+    // on every line of G_A, whose segments then have cross(a - r, b - r) = 0 and add nothing
+    // to the area and its first moment: G_B alone gives them. S_A = -S_B and M_A = -M_B by
+    // closure (about any point), and G_A's length is |h - g|, or |h - v| + |v - g|.
+    int inside = 0, v = -1;
+    for (int i = 0; i < A.numVertices(); ++i) {
+      bool in = true;
+      for (int w = 0; w < W; ++w) in = in && fr.outA[i].w[w] == 0;
+      if (in) {
+        ++inside;
+        v = i;
+      }
+    }
+    int chains = 0;
+    for (int i = 0; i < countB; ++i) chains += piecesB[i].cutStart ? 1 : 0;
+    if (chains == 1 && inside <= 1) {
+      for (int i = 0; i < countB; ++i) {
+        if (piecesB[i].cutStart) integ.ref = piecesB[i].p0;
+      }
+      if (inside == 1) integ.ref = A.vertices[v];
+      integ.haveRef = true;
+      integrate(piecesB, countB, integ, sideB, true, &chainsB, &g, &h);
+      sideA.S = -sideB.S;
+      sideA.M = -sideB.M;
+      sideA.length = inside == 1 ? (h - integ.ref).norm() + (integ.ref - g).norm() : (h - g).norm();
+    } else {
+      Piece piecesA[N];
+      const int countA = clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.edgesA,
+                                   fr.outA, fr.lB, InsideA{tol}, piecesA);
+      integrate(piecesA, countA, integ, sideA, true, &chainsA, &gA, &hA);
+      integrate(piecesB, countB, integ, sideB, true, &chainsB, &g, &h);
+    }
   }
-  clipEdges(fr.vB, B.numVertices(), fr.nB, fr.edgesB, fr.outB, fr.lA, InsideB{tol}, integ, sideB,
-            query.area, &chainsB, &g, &h);
 
   if (query.area) {
     if (!(integ.area > kTouchingArea * std::min(A.area, B.area))) return out;

@@ -9,6 +9,11 @@
 // through A (Fig. 7), none when it is wholly inside. For a single chain, g is where B's
 // boundary enters A and h where it leaves, and |S_B| = |h - g| (Eqs. 34-37).
 //
+// Method: each polygon's edges are clipped by the other's lines. When G_B is one chain and
+// at most one vertex of A lies inside B, G_A lies on lines through one point (g, or that
+// vertex), and with the sums taken about it G_A adds nothing to the area and its first
+// moment: A's edges are then not clipped at all, and S_A, M_A follow by closure.
+//
 // Edge cases: as overlap3d.h, with edges for faces: 1. separated or touching: all zero;
 // 2. collinear edges with the same normal count once, on A; 3. contained: S = 0;
 // 4. tolerance kPlaneTolerance times the larger size; 5. without area only G_B is walked.
@@ -34,10 +39,10 @@ struct Overlap2 {
   Vec2 S_B = Vec2::Zero();
   double M_A = 0.0;
   double M_B = 0.0;
-  double length_A = 0.0;        // lengths of G_A and G_B
+  double length_A = 0.0;  // lengths of G_A and G_B
   double length_B = 0.0;
-  int chainsB = 0;              // number of chains of G_B
-  Vec2 g_A = Vec2::Zero();      // entry and exit of G_B's chain when chainsB == 1, in A
+  int chainsB = 0;          // number of chains of G_B
+  Vec2 g_A = Vec2::Zero();  // entry and exit of G_B's chain when chainsB == 1, in A
   Vec2 h_A = Vec2::Zero();
 };
 
