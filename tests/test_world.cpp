@@ -543,6 +543,74 @@ TEST(Compound, LShapeLandsAndRests) {
   delete leg2;
 }
 
+// One elastic bounce on a static box, without gravity: a body made of `shape` (lying with its
+// local z along x) moves down at 0.3 m/s from 2 mm above the box, under the power potential of
+// stiffness kn. Returns the relative energy error once it has left, and the steps in contact.
+struct Bounce {
+  double energyError;
+  int contactSteps;
+};
+Bounce bounceOnABox(btCollisionShape* shape, double bottom, double kn) {
+  BulletWorld W;
+  btRigidBody* a = W.add(shape, 1.0, pose(btVector3(0.01, -0.02, bottom + 0.002), btQuaternion(btVector3(0, 1, 0), SIMD_HALF_PI)),
+                         btVector3(0, 0, -0.3));
+  a->setActivationState(DISABLE_DEACTIVATION);
+  W.add(new btBoxShape(btVector3(1, 1, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
+  auto cw = install(W.world(), elasticDef(powerPotential(kn, 2.0)));
+  double E0 = -1;
+  int steps = 0;
+  for (int i = 0; i < 4000; ++i) {
+    W.world().stepSimulation(2e-5, 0, 2e-5);
+    if (E0 < 0) E0 = cw->ledger().total();
+    steps += cw->ledger().contacts > 0 ? 1 : 0;
+  }
+  EXPECT_EQ(cw->ledger().contacts, 0) << "still in contact";
+  EXPECT_GT(a->getLinearVelocity().z(), 0.2) << "bounced";
+  return {std::abs(cw->ledger().total() - E0) / E0, steps};
+}
+
+// A compound of a hull and a box child bounces on its hull child as the hull alone does: those
+// children's polyhedra lie inside the AABBs by which Bullet's compound algorithm decides which
+// child pairs to process, so the child pair lives exactly as long as its overlap.
+TEST(Compound, HullAndBoxChildrenBounceAsTheHullAlone) {
+  std::vector<btScalar> pts;
+  for (int i = 0; i < 8; ++i) {
+    for (const double c : {(i & 1) ? 0.05 : -0.05, (i & 2) ? 0.08 : -0.08, (i & 4) ? 0.1 : -0.1})
+      pts.push_back(btScalar(c));
+  }
+  auto hull = [&] { return new btConvexHullShape(pts.data(), 8, 3 * sizeof(btScalar)); };
+  auto* compound = new btCompoundShape();
+  compound->addChildShape(pose(btVector3(0, 0, 0)), hull());
+  compound->addChildShape(pose(btVector3(-0.2, 0, 0)), new btBoxShape(btVector3(0.05, 0.08, 0.1)));
+  const Bounce alone = bounceOnABox(hull(), 0.05, 2e8);
+  const Bounce inCompound = bounceOnABox(compound, 0.05, 2e8);
+  EXPECT_GT(alone.contactSteps, 50);
+  EXPECT_EQ(inCompound.contactSteps, alone.contactSteps);
+  EXPECT_LT(alone.energyError, 1e-5);  // the integrator's, O(dt²)
+  EXPECT_NEAR(inCompound.energyError, alone.energyError, 1e-9);
+}
+
+// DISABLED, a known limitation (docs/tessellation.md, "Compounds"): a tessellated child's
+// volume-preserving polyhedron reaches slightly outside the shape, hence outside the AABB by
+// which Bullet's compound algorithm decides which child pairs to process, and the pair is
+// dropped (or begins) while the polyhedra still overlap. A cylinder bounces with an energy error
+// of 6e-11 alone and 2.7e-3 as a compound's only child, in contact for 440 and 209 steps. This
+// is the specification of the fix: the compound must behave as the cylinder alone.
+TEST(Compound, DISABLED_TessellatedChildBouncesElastically) {
+  auto cylinder = [] { return new btCylinderShapeZ(btVector3(0.1, 0.1, 0.15)); };
+  auto* compound = new btCompoundShape();
+  compound->addChildShape(pose(btVector3(0, 0, 0)), cylinder());
+  const Bounce alone = bounceOnABox(cylinder(), 0.1, 2e10);
+  const Bounce inCompound = bounceOnABox(compound, 0.1, 2e10);
+  EXPECT_LT(alone.energyError, 1e-6);
+  EXPECT_EQ(inCompound.contactSteps, alone.contactSteps);
+  EXPECT_LT(inCompound.energyError, 1e-6);
+  RecordProperty("energy_error_alone", std::to_string(alone.energyError));
+  RecordProperty("energy_error_compound", std::to_string(inCompound.energyError));
+  RecordProperty("contact_steps_alone", alone.contactSteps);
+  RecordProperty("contact_steps_compound", inCompound.contactSteps);
+}
+
 // Planar bodies (2D model): a square dropped on a static square bounces elastically and
 // keeps its energy; motion stays in the plane.
 TEST(Planar, SquareOnSquareConservesEnergy) {
