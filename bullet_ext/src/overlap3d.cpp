@@ -746,11 +746,13 @@ void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, cons
       all &= out[idx[i]];
     }
     if (all) continue;
-    // Clip back and forth between the output slot and buf, ending in the slot.
+    // Clip back and forth between the output slot and buf, ending in the slot when every
+    // plane clips: start in buf for an odd number of planes (the parity of the 6-bit set
+    // `any`, by a table of nibble parities: the portable build has no popcount instruction).
     Vec3* slot = polys.v[polys.count];
-    const int planes = __builtin_popcount(any);
-    Vec3* cur = (planes & 1) ? buf : slot;
-    Vec3* next = (planes & 1) ? slot : buf;
+    const bool odd = (0x6996u >> ((any ^ (any >> 4)) & 15u)) & 1u;
+    Vec3* cur = odd ? buf : slot;
+    Vec3* next = odd ? slot : buf;
     for (int i = 0; i < 4; ++i) cur[i] = v[idx[i]];
     int n = 4;
     while (any && n >= 3) {
