@@ -399,6 +399,21 @@ TEST(OverlapHalfspace, AgreesWithHugeBoxAndGradient) {
 
 // Two boxes take their own path (clipped in each other's frame); the same boxes built as
 // hulls of their corners take the general one. Both must agree on every output.
+// Two computations of one overlap agree (volumes relative to volumeScale).
+void expectSameOverlap(const Overlap3& o, const Overlap3& g, double volumeScale, int trial) {
+  ASSERT_EQ(o.overlapping, g.overlapping) << trial;
+  EXPECT_EQ(o.contained, g.contained) << trial;
+  const double s = o.area_A + o.area_B;
+  EXPECT_NEAR(o.volume, g.volume, 1e-12 * volumeScale) << trial;
+  EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-10) << trial;
+  EXPECT_LE((o.S_A - g.S_A).norm(), 1e-12 * s) << trial;
+  EXPECT_LE((o.S_B - g.S_B).norm(), 1e-12 * s) << trial;
+  EXPECT_LE((o.M_A - g.M_A).norm(), 1e-12 * s) << trial;
+  EXPECT_LE((o.M_B - g.M_B).norm(), 1e-12 * s) << trial;
+  EXPECT_NEAR(o.area_A, g.area_A, 1e-12 * s) << trial;
+  EXPECT_NEAR(o.area_B, g.area_B, 1e-12 * s) << trial;
+}
+
 // The box path clips A's side only when O comes near both planes of one of A's axes; the
 // poses run from depth 1e-4 to 1 of the size, so both branches are reached (checked).
 TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
@@ -416,18 +431,7 @@ TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
       const long before = internal::boxBothSidesCount();
       const Overlap3 o = computeOverlap3(A, B, X, q);
       both += internal::boxBothSidesCount() - before;
-      const Overlap3 g = computeOverlap3(hA, hB, X, q);
-      ASSERT_EQ(o.overlapping, g.overlapping) << trial;
-      EXPECT_EQ(o.contained, g.contained) << trial;
-      const double s = o.area_A + o.area_B;
-      EXPECT_NEAR(o.volume, g.volume, 1e-12 * A.volume) << trial;
-      EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-10) << trial;
-      EXPECT_LE((o.S_A - g.S_A).norm(), 1e-12 * s) << trial;
-      EXPECT_LE((o.S_B - g.S_B).norm(), 1e-12 * s) << trial;
-      EXPECT_LE((o.M_A - g.M_A).norm(), 1e-12 * s) << trial;
-      EXPECT_LE((o.M_B - g.M_B).norm(), 1e-12 * s) << trial;
-      EXPECT_NEAR(o.area_B, g.area_B, 1e-12 * s) << trial;
-      EXPECT_NEAR(o.area_A, g.area_A, 1e-12 * s) << trial;
+      expectSameOverlap(o, computeOverlap3(hA, hB, X, q), A.volume, trial);
     }
   }
   // 200 calls with the volume: some, not most, clipped both sides.
@@ -476,6 +480,38 @@ ConvexPolyhedron cylinderHull(int n, double radius, double halfHeight, double ph
     pts.emplace_back(radius * std::cos(a), radius * std::sin(a), halfHeight);
   }
   return makeConvexHull(pts, "cylinder");
+}
+
+// A box against hulls and cylinders on the small-body path, where the other body's faces are
+// clipped by the box's axis-aligned planes and the box's side comes from closure when O comes
+// near at most one face of the box per axis: against the same box as a general hull, with the
+// box first and second, from depth 1e-4 to 1 of the size. The one-sided branch must be taken
+// in most calls of each order, and not in all.
+TEST(Overlap3DBoxes, BoxAgainstSmallBodiesAgreesWithTheGeneralPath) {
+  std::mt19937 rng(71);
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.7));
+  const ConvexPolyhedron hA = makeConvexHull(A.vertices);
+  ASSERT_TRUE(A.isBox && !hA.isBox);
+  long boxFirst = 0, boxSecond = 0;
+  const int trials = 150;
+  for (int trial = 0; trial < trials; ++trial) {
+    const ConvexPolyhedron B = trial % 3 == 2 ? cylinderHull(8 + trial % 13, 0.3, 0.45, 0.1 * trial)
+                                              : randomHull(rng, 6 + trial % 30);
+    const double frac = std::pow(10.0, -4.0 + 4.0 * (trial % 9) / 8.0);
+    const Pose3 X = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
+    long before = internal::boxSmallOneSidedCount();
+    const Overlap3 o = computeOverlap3(A, B, X);
+    boxFirst += internal::boxSmallOneSidedCount() - before;
+    expectSameOverlap(o, computeOverlap3(hA, B, X), A.volume, trial);
+    before = internal::boxSmallOneSidedCount();
+    const Overlap3 r = computeOverlap3(B, A, X.inverse());
+    boxSecond += internal::boxSmallOneSidedCount() - before;
+    expectSameOverlap(r, computeOverlap3(B, hA, X.inverse()), A.volume, trial);
+  }
+  EXPECT_GT(boxFirst, trials / 2);
+  EXPECT_LT(boxFirst, trials);
+  EXPECT_GT(boxSecond, trials / 2);
+  EXPECT_LT(boxSecond, trials);
 }
 
 // REFERENCE: the vertices of A ∩ B are endpoints of the edges of one body clipped by all the

@@ -663,6 +663,12 @@ uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t f
 // that they meet, hence that the restricted sums are exact; failing that (bodies apart with no
 // separating face plane, or an O thinner than the tolerance), every face is clipped by every
 // plane its vertices lie outside of.
+bool boxSmallOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const SmallFrames& fr,
+                      double tol, double m, Integrator& integ, SideSums& sideA, SideSums& sideB);
+bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                      const SmallFrames& fr, double tol, double m, Integrator& integ,
+                      SideSums& sideA, SideSums& sideB);
+
 Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                       const OverlapQuery3& query, double tol) {
   Overlap3 out;
@@ -675,6 +681,12 @@ Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
   if (!query.volume) {
     smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, kEvery, A.planes.data(), InsideB{tol}, fr,
                    integ, sideB, false);
+    return finishOverlap(A, B, query, integ, sideA, sideB);
+  }
+  // One box: the other body's faces clipped by the box's axis-aligned planes, and the box's
+  // side from closure when O comes near at most one face of the box per axis.
+  if ((A.isBox && boxSmallOneSided(A, B, fr, tol, pad, integ, sideA, sideB)) ||
+      (B.isBox && smallBoxOneSided(A, B, X_AB, fr, tol, pad, integ, sideA, sideB))) {
     return finishOverlap(A, B, query, integ, sideA, sideB);
   }
   const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
@@ -828,6 +840,160 @@ bool boxCapsThroughOnePoint(const BoxPolygons& polys, const uint32_t* outA, cons
   return true;
 }
 
+// Box-and-small-body calls that took the non-box side from closure
+// (internal::boxSmallOneSidedCount).
+std::atomic<long> gBoxSmallOneSided{0};
+
+// A box Q and a small body P, in Q's frame. P's faces whose planes Q crosses, clipped by the
+// box planes their vertices lie outside of (each a subtraction), are P's side of ∂O exactly.
+// As for two boxes (boxCapsThroughOnePoint), when O's vertices (those polygons' and Q's
+// vertices inside P) come near at most one face of Q per axis, the reference point c where
+// those planes meet makes the polygons' cone sums those of ∂O, and Q's side follows by
+// closure. Returns false, with nothing written, otherwise (and when the side is empty: Q
+// inside P, or apart).
+struct SmallBoxSide {
+  // The polygons one after another: at most Σ face sizes (2 E) plus one vertex per clip.
+  static constexpr int kFlat = 2 * (kSmallVertices + kSmallFaces) + 6 * kSmallFaces;
+  Vec3 v[kFlat];
+  int first[kSmallFaces + 1];
+  int face[kSmallFaces];
+  int count = 0;
+};
+
+template <class Mask, class Inside>
+bool smallSideInBox(const ConvexPolyhedron& P, uint64_t faces, const Vec3* v, const Mask* out,
+                    const Vec3& hQ, Inside inside, uint32_t insideQ, double m, SmallBoxSide& side,
+                    Vec3& c, bool* capped) {
+  constexpr int kClip = kSmallFaces + 6 + 1;
+  Vec3 bufA[kClip], bufB[kClip];
+  int used = 0;
+  for (; faces; faces &= faces - 1) {
+    const int f = __builtin_ctzll(faces);
+    const int* idx = P.face(f);
+    const int nv = P.faceSize(f);
+    uint64_t any = 0, all = 0x3f;
+    for (int i = 0; i < nv; ++i) {
+      any |= out[idx[i]];
+      all &= out[idx[i]];
+    }
+    if (all) continue;
+    Vec3* cur = bufA;
+    Vec3* next = bufB;
+    for (int i = 0; i < nv; ++i) cur[i] = v[idx[i]];
+    int n = nv;
+    for (any &= 0x3f; any && n >= 3; any &= any - 1) {
+      n = clipByPlane(cur, n, next, kClip, boxPlane(__builtin_ctzll(any), hQ), inside);
+      std::swap(cur, next);
+    }
+    if (n < 3) continue;
+    if (used + n > SmallBoxSide::kFlat) return false;
+    std::copy(cur, cur + n, side.v + used);
+    side.first[side.count] = used;
+    side.face[side.count++] = f;
+    used += n;
+  }
+  if (side.count == 0) return false;
+  side.first[side.count] = used;
+  // O's extent along Q's axes.
+  Vec3 lo = side.v[0], hi = side.v[0];
+  for (int i = 1; i < used; ++i) {
+    lo = lo.cwiseMin(side.v[i]);
+    hi = hi.cwiseMax(side.v[i]);
+  }
+  for (; insideQ; insideQ &= insideQ - 1) {
+    const int i = __builtin_ctz(insideQ);
+    const Vec3 x((i & 1) ? hQ.x() : -hQ.x(), (i & 2) ? hQ.y() : -hQ.y(),
+                 (i & 4) ? hQ.z() : -hQ.z());
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const bool plus = hi[i] > hQ[i] - m, minus = lo[i] < -hQ[i] + m;
+    if (plus && minus) return false;
+    capped[i] = plus || minus;
+    c[i] = plus ? hQ[i] : minus ? -hQ[i] : 0.5 * (lo[i] + hi[i]);
+  }
+  return true;
+}
+
+// The caps' area: |S_i| on the face of each capped axis.
+double capArea(const Vec3& S, const bool* capped) {
+  double a = 0.0;
+  for (int i = 0; i < 3; ++i) a += capped[i] ? std::abs(S[i]) : 0.0;
+  return a;
+}
+
+// A a box: B's faces in A's frame (smallSeparatedOrFill's vB, outB, pB).
+bool boxSmallOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const SmallFrames& fr,
+                      double tol, double m, Integrator& integ, SideSums& sideA, SideSums& sideB) {
+  uint32_t insideA = 0;
+  for (int i = 0; i < 8; ++i) insideA |= uint32_t{fr.outA[i] == 0} << i;
+  SmallBoxSide side;
+  Vec3 c;
+  bool capped[3];
+  if (!smallSideInBox(B, fr.facesB, fr.vB, fr.outB, A.boxHalfExtents, InsideB{tol}, insideA, m,
+                      side, c, capped)) {
+    return false;
+  }
+  integ.haveRef = true;
+  integ.ref = c;
+  for (int k = 0; k < side.count; ++k) {
+    integ.add(side.v + side.first[k], side.first[k + 1] - side.first[k], fr.pB[side.face[k]].n,
+              sideB, true);
+  }
+  sideA.S = -sideB.S;
+  sideA.M = -sideB.M;
+  sideA.area = capArea(sideB.S, capped);
+  gBoxSmallOneSided.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
+// B a box: the mirror image, A's faces clipped in B's frame (rule A) and the sums turned into
+// A's frame about the same point (heights and areas do not change).
+bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                      const SmallFrames& fr, double tol, double m, Integrator& integ,
+                      SideSums& sideA, SideSums& sideB) {
+  const Mat3& R = X_AB.R;
+  const Mat3 Rt = R.transpose();
+  const Vec3 p_BAo = -(Rt * X_AB.p);
+  const Vec3& hB = B.boxHalfExtents;
+  Vec3 vA[kSmallVertices];
+  uint32_t out[kSmallVertices];
+  for (int i = 0; i < A.numVertices(); ++i) {
+    vA[i] = Rt * A.vertices[i] + p_BAo;
+    out[i] = boxOutsideMask(vA[i], hB, InsideA{tol});
+  }
+  uint32_t insideB = 0;
+  for (int j = 0; j < 8; ++j) insideB |= uint32_t{fr.outB[j] == 0} << j;
+  SmallBoxSide side;
+  Vec3 c;
+  bool capped[3];
+  if (!smallSideInBox(A, fr.facesA, vA, out, hB, InsideA{tol}, insideB, m, side, c, capped)) {
+    return false;
+  }
+  Integrator integB;
+  integB.haveRef = true;
+  integB.ref = c;
+  SideSums sideA_B;
+  for (int k = 0; k < side.count; ++k) {
+    integB.add(side.v + side.first[k], side.first[k + 1] - side.first[k],
+               Rt * A.planes[side.face[k]].n, sideA_B, true);
+  }
+  integ.haveRef = true;
+  integ.ref = X_AB * c;
+  integ.V = integB.V;
+  integ.firstMoment = R * integB.firstMoment;
+  sideA.S = R * sideA_B.S;
+  sideA.M = R * sideA_B.M;
+  sideA.ac = R * sideA_B.ac;
+  sideA.area = sideA_B.area;
+  sideB.S = -sideA.S;
+  sideB.M = -sideA.M;
+  sideB.area = capArea(sideA_B.S, capped);
+  gBoxSmallOneSided.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
 Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                        const OverlapQuery3& query, double tol) {
   const Mat3& R = X_AB.R;
@@ -904,6 +1070,10 @@ LargeScratch& largeScratch() {
 
 long internal::volumeBoundApartCount() {
   return gVolumeBoundApart.load(std::memory_order_relaxed);
+}
+
+long internal::boxSmallOneSidedCount() {
+  return gBoxSmallOneSided.load(std::memory_order_relaxed);
 }
 
 long internal::boxBothSidesCount() {

@@ -20,4 +20,8 @@ long volumeBoundApartCount();
 // planes of one of A's axes (boxCapsThroughOnePoint failed), since the program started.
 long boxBothSidesCount();
 
+// How many calls of a box with a small body (in either order) took the box's side from
+// closure (the other body's faces clipped by the box planes alone), since the program started.
+long boxSmallOneSidedCount();
+
 }  // namespace bullet_ext::internal

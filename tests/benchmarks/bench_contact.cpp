@@ -27,7 +27,8 @@
 // Shapes: box_box = two boxes of half extents (1, 0.8, 0.6); hullN = two different hulls of
 // N random points on the ellipsoid of radii (1, 0.8, 0.6) (the same point sets for every
 // library); cylinder_nN = two N-sided cylinder hulls of radius 0.4 and half height 0.3 (ours
-// only: with hull200, cost against size); square = two squares of half side 1; poly8 = two random 8-gons on the ellipse
+// only: with hull200, cost against size); box_hull20 / hull20_box = box_box's box and hull20's
+// B, box first / hull first (ours only); square = two squares of half side 1; poly8 = two random 8-gons on the ellipse
 // (1, 0.7).
 //
 // Poses: kPoses = 256 per (shape, regime), cycled through, from a fixed seed and a
@@ -410,6 +411,23 @@ Shape3& hullShape(int n) {
     x.B = makeConvexHull(x.pointsB, x.name + " B");
     x.seed = kSeed + 200 + static_cast<std::uint64_t>(n);
     it = cache.emplace(n, std::move(x)).first;
+  }
+  return it->second;
+}
+
+// A box and hull20's B, in both orders (ours only): a box first is clipped from one side.
+Shape3& boxHullShape(bool boxFirst) {
+  static std::map<bool, Shape3> cache;
+  auto it = cache.find(boxFirst);
+  if (it == cache.end()) {
+    Shape3 x;
+    x.name = boxFirst ? "box_hull20" : "hull20_box";
+    const ConvexPolyhedron box = makeBox(kBoxHalf, "box");
+    const ConvexPolyhedron& hull = hullShape(20).B;
+    x.A = boxFirst ? box : hull;
+    x.B = boxFirst ? hull : box;
+    x.seed = kSeed + 300 + (boxFirst ? 1 : 0);
+    it = cache.emplace(boxFirst, std::move(x)).first;
   }
   return it->second;
 }
@@ -810,6 +828,8 @@ void registerAll() {
     registerVariants("BM_Overlap3D/cylinder_n" + std::to_string(n), benchOurs3, &cylinderShape(n));
   }
   registerVariants("BM_Overlap3D/hull200", benchOurs3, &hullShape(200));
+  registerVariants("BM_Overlap3D/box_hull20", benchOurs3, &boxHullShape(true));
+  registerVariants("BM_Overlap3D/hull20_box", benchOurs3, &boxHullShape(false));
   registerVariants("BM_Overlap2D/square", benchOurs2, &squareShape());
   registerVariants("BM_Overlap2D/poly8", benchOurs2, &polyShape(8));
 

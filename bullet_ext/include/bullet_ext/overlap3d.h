@@ -21,10 +21,12 @@
 //      most one face of A per axis (the usual shallow contact), A's side is not clipped at all:
 //      the reference point is put where those faces' planes meet, so that their polygons add
 //      nothing to V and the centroid, and S_A = -S_B, M_A = -M_B by closure (derivation above
-//      boxCapsThroughOnePoint). Bodies of at most 64 faces test every face
-//      plane against every vertex of the other body (a separating-plane early-out whose outcome
-//      also says which planes can cut which face), and when A and B meet only the planes of faces
-//      that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
+//      boxCapsThroughOnePoint). A box and a body of at most 64 faces (either order) do the
+//      same: the other body's faces are clipped by the box planes, and the box's side comes
+//      from closure under the same condition (smallSideInBox). Bodies of at most 64 faces test
+//      every face plane against every vertex of the other body (a separating-plane early-out whose
+//      outcome also says which planes can cut which face), and when A and B meet only the planes of
+//      faces that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
 //      margin), B's by A's faces that kept a polygon, and the centroid of O strictly inside
 //      both bodies is the witness that they meet (failing it, every face is clipped by every
 //      plane its vertices lie outside of). Larger bodies use locality: for a convex
