@@ -11,6 +11,8 @@
 #include "testing/bullet_world.h"
 #include "testing/test_shapes.h"
 
+#include <memory>
+
 namespace bullet_ext {
 namespace {
 
@@ -579,9 +581,12 @@ TEST(Compound, HullAndBoxChildrenBounceAsTheHullAlone) {
       pts.push_back(btScalar(c));
   }
   auto hull = [&] { return new btConvexHullShape(pts.data(), 8, 3 * sizeof(btScalar)); };
+  // The world owns the bodies' shapes, not a compound's children.
+  std::unique_ptr<btCollisionShape> child(hull());
+  btBoxShape side(btVector3(0.05, 0.08, 0.1));
   auto* compound = new btCompoundShape();
-  compound->addChildShape(pose(btVector3(0, 0, 0)), hull());
-  compound->addChildShape(pose(btVector3(-0.2, 0, 0)), new btBoxShape(btVector3(0.05, 0.08, 0.1)));
+  compound->addChildShape(pose(btVector3(0, 0, 0)), child.get());
+  compound->addChildShape(pose(btVector3(-0.2, 0, 0)), &side);
   const Bounce alone = bounceOnABox(hull(), 0.05, 2e8);
   const Bounce inCompound = bounceOnABox(compound, 0.05, 2e8);
   EXPECT_GT(alone.contactSteps, 50);
@@ -598,8 +603,9 @@ TEST(Compound, HullAndBoxChildrenBounceAsTheHullAlone) {
 // is the specification of the fix: the compound must behave as the cylinder alone.
 TEST(Compound, DISABLED_TessellatedChildBouncesElastically) {
   auto cylinder = [] { return new btCylinderShapeZ(btVector3(0.1, 0.1, 0.15)); };
+  std::unique_ptr<btCollisionShape> child(cylinder());
   auto* compound = new btCompoundShape();
-  compound->addChildShape(pose(btVector3(0, 0, 0)), cylinder());
+  compound->addChildShape(pose(btVector3(0, 0, 0)), child.get());
   const Bounce alone = bounceOnABox(cylinder(), 0.1, 2e10);
   const Bounce inCompound = bounceOnABox(compound, 0.1, 2e10);
   EXPECT_LT(alone.energyError, 1e-6);

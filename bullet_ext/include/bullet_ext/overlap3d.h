@@ -62,9 +62,9 @@
 //      contained is not detected.
 //
 // The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
-// stack (about 1 KiB for boxes, 22 KiB for small bodies); large bodies use one fixed
-// per-thread buffer sized by the capacity limits of polyhedron.h (about 300 KiB, kept off the
-// stack for threads with small stacks).
+// stack (about 1 KiB for boxes, 22 KiB for small bodies, 48 KiB for a box with a small body);
+// large bodies use one fixed per-thread buffer sized by the capacity limits of polyhedron.h
+// (about 300 KiB, kept off the stack for threads with small stacks).
 #pragma once
 
 #include <bullet_ext/polyhedron.h>
