@@ -789,6 +789,36 @@ void integrate(const BoxPolygons& polys, Integrator& integ, SideSums& side, bool
 // Two-box calls that clipped both sides (internal::boxBothSidesCount).
 std::atomic<long> gBoxBothSides{0};
 
+// The point c where the planes of a box Q that O comes near meet (Q's frame), from O's extent
+// [lo, hi] over one side's polygons and Q's vertices inside the other body (`insideQ`, vertex
+// i ± h by its bits as in makeBox); capped[i] when O comes near a plane of axis i. False when
+// some axis comes near both planes. For an axis near neither plane c_i is the middle of O's
+// extent, which keeps c near O.
+bool capsPoint(Vec3 lo, Vec3 hi, uint32_t insideQ, const Vec3& hQ, double m, Vec3& c,
+               bool* capped) {
+  for (; insideQ; insideQ &= insideQ - 1) {
+    const int i = __builtin_ctz(insideQ);
+    const Vec3 x((i & 1) ? hQ.x() : -hQ.x(), (i & 2) ? hQ.y() : -hQ.y(),
+                 (i & 4) ? hQ.z() : -hQ.z());
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const bool plus = hi[i] > hQ[i] - m, minus = lo[i] < -hQ[i] + m;
+    if (plus && minus) return false;
+    capped[i] = plus || minus;
+    c[i] = plus ? hQ[i] : minus ? -hQ[i] : 0.5 * (lo[i] + hi[i]);
+  }
+  return true;
+}
+
+// The caps' area: |S_i| on the face of each capped axis.
+double capArea(const Vec3& S, const bool* capped) {
+  double a = 0.0;
+  for (int i = 0; i < 3; ++i) a += capped[i] ? std::abs(S[i]) : 0.0;
+  return a;
+}
+
 // G_A of two boxes from G_B alone, when it lies on at most one face of A per axis.
 // ∂O is G_B plus the caps: the parts of A's faces inside B, each on a plane of A. The cone
 // sums (V, ∫x dV) take every polygon's cone to the reference point, and a cap whose plane
@@ -814,29 +844,17 @@ bool boxCapsThroughOnePoint(const BoxPolygons& polys, const uint32_t* outA, cons
       hi = hi.cwiseMax(polys.v[i][j]);
     }
   }
-  // A's vertices inside B (vertex i is ± h by the bits of i, as in makeBox).
-  for (int i = 0; i < 8; ++i) {
-    if (outA[i]) continue;
-    const Vec3 x((i & 1) ? hA.x() : -hA.x(), (i & 2) ? hA.y() : -hA.y(),
-                 (i & 4) ? hA.z() : -hA.z());
-    lo = lo.cwiseMin(x);
-    hi = hi.cwiseMax(x);
-  }
+  uint32_t insideA = 0;
+  for (int i = 0; i < 8; ++i) insideA |= uint32_t{outA[i] == 0} << i;
   Vec3 c;
   bool capped[3];
-  for (int i = 0; i < 3; ++i) {
-    const bool plus = hi[i] > hA[i] - m, minus = lo[i] < -hA[i] + m;
-    if (plus && minus) return false;
-    capped[i] = plus || minus;
-    c[i] = plus ? hA[i] : minus ? -hA[i] : 0.5 * (lo[i] + hi[i]);
-  }
+  if (!capsPoint(lo, hi, insideA, hA, m, c, capped)) return false;
   integ.haveRef = true;
   integ.ref = c;
   integrate(polys, integ, sideB, true);
   sideA.S = -sideB.S;
   sideA.M = -sideB.M;
-  sideA.area = 0.0;
-  for (int i = 0; i < 3; ++i) sideA.area += capped[i] ? std::abs(sideB.S[i]) : 0.0;
+  sideA.area = capArea(sideB.S, capped);
   return true;
 }
 
@@ -900,27 +918,7 @@ bool smallSideInBox(const ConvexPolyhedron& P, uint64_t faces, const Vec3* v, co
     lo = lo.cwiseMin(side.v[i]);
     hi = hi.cwiseMax(side.v[i]);
   }
-  for (; insideQ; insideQ &= insideQ - 1) {
-    const int i = __builtin_ctz(insideQ);
-    const Vec3 x((i & 1) ? hQ.x() : -hQ.x(), (i & 2) ? hQ.y() : -hQ.y(),
-                 (i & 4) ? hQ.z() : -hQ.z());
-    lo = lo.cwiseMin(x);
-    hi = hi.cwiseMax(x);
-  }
-  for (int i = 0; i < 3; ++i) {
-    const bool plus = hi[i] > hQ[i] - m, minus = lo[i] < -hQ[i] + m;
-    if (plus && minus) return false;
-    capped[i] = plus || minus;
-    c[i] = plus ? hQ[i] : minus ? -hQ[i] : 0.5 * (lo[i] + hi[i]);
-  }
-  return true;
-}
-
-// The caps' area: |S_i| on the face of each capped axis.
-double capArea(const Vec3& S, const bool* capped) {
-  double a = 0.0;
-  for (int i = 0; i < 3; ++i) a += capped[i] ? std::abs(S[i]) : 0.0;
-  return a;
+  return capsPoint(lo, hi, insideQ, hQ, m, c, capped);
 }
 
 // A a box: B's faces in A's frame (smallSeparatedOrFill's vB, outB, pB).
