@@ -16,6 +16,7 @@ add_library(bullet_ext
   src/restitution.cpp
   src/contact_dynamics.cpp
   src/volume_algorithm.cpp
+  src/compound_algorithm.cpp
   src/world.cpp
   src/penetration.cpp
 )

@@ -531,6 +531,71 @@ TEST(BulletSmoothShapes, AxisVariantsAndSizesMatchBullet) {
   }
 }
 
+// The bound the world's compound algorithm pads Bullet's AABBs by (world.cpp, aabbReach):
+// under any pose, every vertex of a shape's polyhedron lies within its AABB, as getAabb
+// reports it, grown by the achieved tolerance; a refined patch's by the larger of that and
+// the coarse definition's tolerance. The reference is Bullet's getAabb at the same pose.
+// Regression: the cylinder's vertices do reach beyond the AABB, by which Bullet's compound
+// algorithm used to drop a child pair that still overlapped.
+TEST(BulletSmoothShapes, PolyhedraReachBeyondTheAabbByAtMostTheTolerance) {
+  btCylinderShape cylinder(btVector3(0.3, 0.45, 0.3));
+  btCapsuleShapeX capsule(0.2, 0.7);
+  btConeShapeZ cone(0.3, 0.8);
+  const btVector3 c(0.1, -0.05, 0.2);
+  const btScalar r = 0.25;
+  btMultiSphereShape ellipsoid(&c, &r, 1);
+  ellipsoid.setLocalScaling(btVector3(1.2, 0.8, 1.5));
+  const btVector3 cs[2] = {btVector3(-0.2, 0, 0.05), btVector3(0.25, 0.1, 0)};
+  const btScalar rs[2] = {0.15, 0.22};
+  btMultiSphereShape twoBalls(cs, rs, 2);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double cylinderPoke = 0;
+  for (const btCollisionShape* s : std::initializer_list<const btCollisionShape*>{
+           &cylinder, &capsule, &cone, &ellipsoid, &twoBalls}) {
+    for (const double tolerance : {0.0, 0.01}) {
+      TessellationDef def = defaultTessellationDef();
+      def.tolerance = tolerance;
+      const Tessellation coarse = makeSmoothPolyhedron(*s, def);
+      const double reach = coarse.tolerance * coarse.size;
+      const double refinedReach = std::max(reach, tessellationTolerance(def) * coarse.size);
+      std::vector<std::pair<Tessellation, double>> polyhedra{{coarse, reach}};
+      // Patches as the world makes them: on the coarse grid, or on a grid of their own.
+      for (int k = 0; k < 4; ++k) {
+        RefinementDef patch = defaultRefinementDef();
+        patch.direction = Vec3(u(rng), u(rng), u(rng)).normalized();
+        patch.tolerance = 0.25 * tessellationTolerance(def);
+        if (k % 2 == 0) patch.coarseSegments = coarse.segments;
+        polyhedra.emplace_back(makeRefinedSmoothPolyhedron(*s, def, patch), refinedReach);
+      }
+      // Random poses, and poses near the axes, where the AABB is tight.
+      for (int pose = 0; pose < 40; ++pose) {
+        const Mat3 R = pose % 2 ? randomRotation(rng)
+                                : Mat3(rotationAbout(Vec3::UnitX(), kPi / 2 * (pose % 4)) *
+                                       rotationAbout(Vec3::UnitY(), kPi / 2 * (pose % 3)) *
+                                       rotationAbout(Vec3(u(rng), u(rng), u(rng)).normalized(),
+                                                     1e-3 * u(rng)));
+        btTransform X;
+        X.setBasis(btMatrix3x3(R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
+                               R(2, 1), R(2, 2)));
+        X.setOrigin(btVector3(u(rng), u(rng), u(rng)));
+        btVector3 lo, hi;
+        s->getAabb(X, lo, hi);
+        for (const auto& [t, allowed] : polyhedra) {
+          double poke = 0;
+          for (const Vec3& v : t.polyhedron.vertices) {
+            const btVector3 w = X * btVector3(v.x(), v.y(), v.z());
+            for (int a = 0; a < 3; ++a) poke = std::max({poke, w[a] - hi[a], lo[a] - w[a]});
+          }
+          EXPECT_LE(poke, allowed + 1e-12) << s->getName() << " tolerance " << tolerance;
+          if (s == &cylinder) cylinderPoke = std::max(cylinderPoke, poke);
+        }
+      }
+    }
+  }
+  EXPECT_GT(cylinderPoke, 1e-5);
+}
+
 // Multi-spheres: one ball with a non-uniform scaling is the ellipsoid S(c + r B); two balls
 // are their hull, and the box matches Bullet's. A non-uniformly scaled btSphereShape is the
 // sphere of radius r · scaling.x, as Bullet collides it.

@@ -12,6 +12,7 @@
 #include "testing/test_shapes.h"
 
 #include <memory>
+#include <sstream>
 
 namespace bullet_ext {
 namespace {
@@ -545,20 +546,33 @@ TEST(Compound, LShapeLandsAndRests) {
   delete leg2;
 }
 
-// One elastic bounce on a static box, without gravity: a body made of `shape` (lying with its
-// local z along x) moves down at 0.3 m/s from 2 mm above the box, under the power potential of
-// stiffness kn. Returns the relative energy error once it has left, and the steps in contact.
+// One elastic bounce on a static floor, without gravity: a body made of `shape` (lying with
+// its local z along x) moves down at 0.3 m/s from 2 mm above the floor, under the power
+// potential of stiffness kn. The floor is `floor` (a box of half extents (1, 1, 0.1) below
+// z = 0 when null). Bullet dispatches a pair in the order its bodies were added: floorFirst
+// makes the floor body 0. Returns the relative energy error once the body has left, and the
+// steps in contact.
 struct Bounce {
   double energyError;
   int contactSteps;
 };
-Bounce bounceOnABox(btCollisionShape* shape, double bottom, double kn) {
+struct BounceDef {
+  btCollisionShape* floor = nullptr;  // owned by the world
+  bool floorFirst = false;
+  bool refinePatches = false;
+};
+Bounce bounceOn(btCollisionShape* shape, double bottom, double kn, const BounceDef& bd = {}) {
   BulletWorld W;
+  btCollisionShape* floor = bd.floor ? bd.floor : new btBoxShape(btVector3(1, 1, 0.1));
+  const btTransform floorPose = bd.floor ? pose(btVector3(0, 0, 0)) : pose(btVector3(0, 0, -0.1));
+  if (bd.floorFirst) W.add(floor, 0.0, floorPose);
   btRigidBody* a = W.add(shape, 1.0, pose(btVector3(0.01, -0.02, bottom + 0.002), btQuaternion(btVector3(0, 1, 0), SIMD_HALF_PI)),
                          btVector3(0, 0, -0.3));
   a->setActivationState(DISABLE_DEACTIVATION);
-  W.add(new btBoxShape(btVector3(1, 1, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
-  auto cw = install(W.world(), elasticDef(powerPotential(kn, 2.0)));
+  if (!bd.floorFirst) W.add(floor, 0.0, floorPose);
+  WorldContactDef def = elasticDef(powerPotential(kn, 2.0));
+  def.refinePatches = bd.refinePatches;
+  auto cw = install(W.world(), def);
   double E0 = -1;
   int steps = 0;
   for (int i = 0; i < 4000; ++i) {
@@ -570,10 +584,19 @@ Bounce bounceOnABox(btCollisionShape* shape, double bottom, double kn) {
   EXPECT_GT(a->getLinearVelocity().z(), 0.2) << "bounced";
   return {std::abs(cw->ledger().total() - E0) / E0, steps};
 }
+Bounce bounceOnABox(btCollisionShape* shape, double bottom, double kn) {
+  return bounceOn(shape, bottom, kn);
+}
+
+// The default floor as a compound's child, posed by both the compound and the child.
+btCollisionShape* compoundFloor(btBoxShape* box) {
+  auto* floor = new btCompoundShape();
+  floor->addChildShape(pose(btVector3(0.3, -0.2, -0.1), btQuaternion(btVector3(0, 0, 1), 0.7)), box);
+  return floor;
+}
 
 // A compound of a hull and a box child bounces on its hull child as the hull alone does: those
-// children's polyhedra lie inside the AABBs by which Bullet's compound algorithm decides which
-// child pairs to process, so the child pair lives exactly as long as its overlap.
+// children's polyhedra lie inside their AABBs.
 TEST(Compound, HullAndBoxChildrenBounceAsTheHullAlone) {
   std::vector<btScalar> pts;
   for (int i = 0; i < 8; ++i) {
@@ -595,26 +618,137 @@ TEST(Compound, HullAndBoxChildrenBounceAsTheHullAlone) {
   EXPECT_NEAR(inCompound.energyError, alone.energyError, 1e-9);
 }
 
-// DISABLED, a known limitation (docs/tessellation.md, "Compounds"): a tessellated child's
-// volume-preserving polyhedron reaches slightly outside the shape, hence outside the AABB by
-// which Bullet's compound algorithm decides which child pairs to process, and the pair is
-// dropped (or begins) while the polyhedra still overlap. A cylinder bounces with an energy error
-// of 6e-11 alone and 2.7e-3 as a compound's only child, in contact for 440 and 209 steps. This
-// is the specification of the fix: the compound must behave as the cylinder alone.
-TEST(Compound, DISABLED_TessellatedChildBouncesElastically) {
-  auto cylinder = [] { return new btCylinderShapeZ(btVector3(0.1, 0.1, 0.15)); };
-  std::unique_ptr<btCollisionShape> child(cylinder());
+// Regression: a tessellated child's volume-preserving polyhedron reaches slightly outside
+// its shape's AABB, by which Bullet's compound algorithm decides which child pairs to
+// process, and the pair began late and was dropped while the polyhedra still overlapped. A
+// cylinder bounced with an energy error of 6e-11 alone and 2.7e-3 as a compound's only
+// child, in contact for 440 and 209 steps. The compound algorithm pads the AABBs by the
+// tessellation's tolerance: each tessellated body, as a child or against a compound's child,
+// in either order, with coarse or refined polyhedra, bounces as the shape alone.
+TEST(Compound, TessellatedChildrenBounceAsTheShapeAlone) {
+  using Make = btCollisionShape* (*)();
+  const Make cylinder = []() -> btCollisionShape* {
+    return new btCylinderShapeZ(btVector3(0.1, 0.1, 0.15));
+  };
+  const Make capsule = []() -> btCollisionShape* { return new btCapsuleShapeZ(0.1, 0.3); };
+  for (const bool refine : {false, true}) {
+    for (const Make make : {cylinder, capsule}) {
+      SCOPED_TRACE(::testing::Message() << (make == cylinder ? "cylinder" : "capsule")
+                                        << (refine ? ", refined" : ""));
+      BounceDef plain;
+      plain.refinePatches = refine;
+      const Bounce alone = bounceOn(make(), 0.1, 2e10, plain);
+      EXPECT_GT(alone.contactSteps, 100);
+      EXPECT_LT(alone.energyError, refine ? 1e-4 : 1e-6);
+      for (const bool floorFirst : {false, true}) {
+        SCOPED_TRACE(floorFirst ? "floor first" : "floor second");
+        BounceDef bd = plain;
+        bd.floorFirst = floorFirst;
+        // The tessellated shape as a compound's child.
+        std::unique_ptr<btCollisionShape> child(make());
+        auto* compound = new btCompoundShape();
+        compound->addChildShape(pose(btVector3(0, 0, 0)), child.get());
+        const Bounce asChild = bounceOn(compound, 0.1, 2e10, bd);
+        EXPECT_EQ(asChild.contactSteps, alone.contactSteps);
+        EXPECT_NEAR(asChild.energyError, alone.energyError, 1e-9);
+        if (make == cylinder && !refine && !floorFirst) {
+          std::ostringstream e0, e1;
+          e0 << alone.energyError;
+          e1 << asChild.energyError;
+          RecordProperty("cylinder_alone_energy_error", e0.str());
+          RecordProperty("cylinder_child_energy_error", e1.str());
+          RecordProperty("cylinder_alone_contact_steps", alone.contactSteps);
+          RecordProperty("cylinder_child_contact_steps", asChild.contactSteps);
+        }
+        // The tessellated body against a compound's box child.
+        btBoxShape box(btVector3(1, 1, 0.1));
+        bd.floor = compoundFloor(&box);
+        const Bounce onCompound = bounceOn(make(), 0.1, 2e10, bd);
+        EXPECT_EQ(onCompound.contactSteps, alone.contactSteps);
+        EXPECT_NEAR(onCompound.energyError, alone.energyError, 1e-9);
+        // Both: a pair of compounds.
+        std::unique_ptr<btCollisionShape> child2(make());
+        auto* compound2 = new btCompoundShape();
+        compound2->addChildShape(pose(btVector3(0, 0, 0)), child2.get());
+        btBoxShape box2(btVector3(1, 1, 0.1));
+        bd.floor = compoundFloor(&box2);
+        const Bounce both = bounceOn(compound2, 0.1, 2e10, bd);
+        EXPECT_EQ(both.contactSteps, alone.contactSteps);
+        EXPECT_NEAR(both.energyError, alone.energyError, 1e-9);
+      }
+    }
+  }
+}
+
+// A child of a type the volume model does not handle (a btConvexTriangleMeshShape) keeps
+// Bullet's algorithm inside the compound algorithm, with its manifold: the compound lands on
+// a box and rests on that child, whose rigid contacts carry it.
+TEST(Compound, UnhandledChildKeepsBulletsContacts) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.add(new btBoxShape(btVector3(1, 1, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
+  btTriangleMesh mesh;
+  const btVector3 p[4] = {{-0.1, -0.1, 0}, {0.15, -0.1, 0}, {0, 0.12, 0}, {0, 0, 0.2}};
+  mesh.addTriangle(p[0], p[2], p[1]);
+  mesh.addTriangle(p[0], p[1], p[3]);
+  mesh.addTriangle(p[1], p[2], p[3]);
+  mesh.addTriangle(p[2], p[0], p[3]);
+  btConvexTriangleMeshShape tetra(&mesh);
   auto* compound = new btCompoundShape();
-  compound->addChildShape(pose(btVector3(0, 0, 0)), child.get());
-  const Bounce alone = bounceOnABox(cylinder(), 0.1, 2e10);
-  const Bounce inCompound = bounceOnABox(compound, 0.1, 2e10);
-  EXPECT_LT(alone.energyError, 1e-6);
-  EXPECT_EQ(inCompound.contactSteps, alone.contactSteps);
-  EXPECT_LT(inCompound.energyError, 1e-6);
-  RecordProperty("energy_error_alone", std::to_string(alone.energyError));
-  RecordProperty("energy_error_compound", std::to_string(inCompound.energyError));
-  RecordProperty("contact_steps_alone", alone.contactSteps);
-  RecordProperty("contact_steps_compound", inCompound.contactSteps);
+  compound->addChildShape(pose(btVector3(0, 0, 0)), &tetra);
+  btRigidBody* body = W.add(compound, 1.0, pose(btVector3(0, 0, 0.05)));
+  auto cw = install(W.world(), elasticDef());
+  for (int i = 0; i < 5000; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
+  EXPECT_EQ(cw->ledger().contacts, 0);  // no volume pair
+  // It rests on its base face, inflated by Bullet's margin: the manifold's points, refreshed
+  // every step, hold it there.
+  EXPECT_NEAR(body->getWorldTransform().getOrigin().z(), tetra.getMargin(), 2e-3);
+  EXPECT_LT(body->getLinearVelocity().length(), 1e-2);
+}
+
+// Bullet's broadphase pads each AABB by gContactBreakingThreshold and frees a pair's algorithm
+// once the padded AABBs part. A coarse tessellation of a large cylinder (radius 2, tolerance
+// 5 %: its polygon's vertices up to 0.11 beyond the circle) reaches farther than that: the
+// pair ends while the polyhedra overlap, and the world says so. Raising the threshold mends
+// it; a fine tessellation (0.5 %) needs no warning.
+TEST(Warnings, PolyhedronReachingBeyondTheBroadphasePaddingIsReported) {
+  const btScalar threshold = gContactBreakingThreshold;
+  struct Run {
+    double energyError;
+    std::vector<std::string> warnings;
+  };
+  auto run = [](double tolerance) {
+    BulletWorld W;
+    btRigidBody* a = W.add(new btCylinderShapeZ(btVector3(2, 2, 1)), 1.0,
+                           pose(btVector3(0.01, -0.02, 2.2), btQuaternion(btVector3(0, 1, 0), SIMD_HALF_PI)),
+                           btVector3(0, 0, -0.3));
+    a->setActivationState(DISABLE_DEACTIVATION);
+    W.add(new btBoxShape(btVector3(5, 5, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
+    WorldContactDef def = elasticDef(powerPotential(3e2, 2.0));
+    def.tessellationTolerance = tolerance;
+    auto cw = install(W.world(), def);
+    double E0 = -1;
+    for (int i = 0; i < 16000; ++i) {
+      W.world().stepSimulation(1e-4, 0, 1e-4);
+      if (E0 < 0) E0 = cw->ledger().total();
+    }
+    EXPECT_EQ(cw->ledger().contacts, 0);
+    EXPECT_GT(a->getLinearVelocity().z(), 0.2) << "bounced";
+    return Run{std::abs(cw->ledger().total() - E0) / E0, cw->warnings()};
+  };
+  const Run fine = run(0.005);
+  EXPECT_TRUE(fine.warnings.empty());
+  EXPECT_LT(fine.energyError, 1e-9);
+  const Run coarse = run(0.05);
+  ASSERT_EQ(coarse.warnings.size(), 1u);
+  EXPECT_NE(coarse.warnings[0].find("a CylinderZ's polyhedron reaches 0.1"), std::string::npos)
+      << coarse.warnings[0];
+  EXPECT_NE(coarse.warnings[0].find("gContactBreakingThreshold (0.02)"), std::string::npos);
+  EXPECT_GT(coarse.energyError, 1e-5);
+  gContactBreakingThreshold = 0.2;
+  const Run padded = run(0.05);
+  gContactBreakingThreshold = threshold;
+  EXPECT_TRUE(padded.warnings.empty());
+  EXPECT_LT(padded.energyError, 1e-9);
 }
 
 // Planar bodies (2D model): a square dropped on a static square bounces elastically and

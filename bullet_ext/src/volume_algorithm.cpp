@@ -124,17 +124,9 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
 btCollisionAlgorithm* VolumeContactAlgorithm::CreateFunc::CreateCollisionAlgorithm(
     btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0Wrap,
     const btCollisionObjectWrapper* body1Wrap) {
-  const btCollisionObject* o0 = body0Wrap->getCollisionObject();
-  const btCollisionObject* o1 = body1Wrap->getCollisionObject();
-  // Pairs the user did not select, pairs whose bodies asked for Bullet's model, and pairs that
-  // need no response (sensors, ghosts), keep Bullet's algorithm.
-  if (!m_world->selects(o0, o1) || m_world->pairModel(o0, o1) == BodyModel::Bullet ||
-      !ci.m_dispatcher1->needsResponse(o0, o1)) {
-    return m_world
-        ->defaultCreateFunc(body0Wrap->getCollisionShape()->getShapeType(),
-                            body1Wrap->getCollisionShape()->getShapeType())
-        ->CreateCollisionAlgorithm(ci, body0Wrap, body1Wrap);
-  }
+  // Pairs the volume model does not take keep Bullet's algorithm.
+  if (!m_world->takesPair(ci, body0Wrap, body1Wrap))
+    return m_world->defaultAlgorithm(ci, body0Wrap, body1Wrap);
   void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(VolumeContactAlgorithm));
   return new (mem) VolumeContactAlgorithm(ci, body0Wrap, body1Wrap, m_world, m_swapped);
 }

@@ -25,6 +25,7 @@
 #include <limits>
 #include <sstream>
 
+#include "compound_algorithm.h"
 #include "number_text.h"
 #include "volume_algorithm.h"
 #include "world_impl.h"
@@ -382,14 +383,53 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key)
     return nullptr;
   try {
-    ShapeEntry e = buildShape(s, m_def.tessellationTolerance);
-    return &(m_shapes[s] = std::move(e));
+    ShapeEntry& e = m_shapes[s] = buildShape(s, m_def.tessellationTolerance);
+    // Bullet's broadphase pads each body's AABB by gContactBreakingThreshold, and frees a
+    // pair's algorithm once the padded AABBs part: a polyhedron reaching farther than that
+    // can lose its pair while it still overlaps.
+    const double reach = entryReach(e);
+    if (reach > gContactBreakingThreshold) {
+      warn(std::string("a ") + s->getName() + "'s polyhedron reaches " + num(reach) +
+           " beyond its AABB, more than gContactBreakingThreshold (" +
+           num(gContactBreakingThreshold) +
+           ") by which Bullet's broadphase pads each AABB: a pair whose reaches add up to more "
+           "than twice that ends while its polyhedra overlap, and energy jumps; lower "
+           "def.tessellationTolerance or raise gContactBreakingThreshold");
+    }
+    return &e;
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
     m_badShapes[s] = key;
     warn(std::string("shape skipped by volume contact: ") + e.what());
     return nullptr;
   }
+}
+
+double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
+  if (s->getShapeType() == COMPOUND_SHAPE_PROXYTYPE) {
+    const auto* c = static_cast<const btCompoundShape*>(s);
+    double reach = 0.0;
+    for (int i = 0; i < c->getNumChildShapes(); ++i)
+      reach = std::max(reach, aabbReach(c->getChildShape(i)));
+    return reach;
+  }
+  if (!handled(s->getShapeType())) return 0.0;
+  const ShapeEntry* e = shape(s);
+  return e ? entryReach(*e) : 0.0;
+}
+
+double ContactWorldImpl::entryReach(const ShapeEntry& e) const {
+  // A tessellation's vertices lie within its tolerance of the true surface, which getAabb
+  // bounds. A refined patch meets the patch tolerance inside the patch and the coarse
+  // definition's elsewhere, on a grid of its own: the larger of the two tolerances bounds it.
+  if (!e.smooth) return 0.0;
+  double reach = e.tolerance;
+  if (m_def.refinePatches && e.refinable) {
+    TessellationDef coarse = defaultTessellationDef();
+    coarse.tolerance = m_def.tessellationTolerance;
+    reach = std::max(reach, tessellationTolerance(coarse) * e.polyhedron.size);
+  }
+  return reach;
 }
 
 bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObject* b) const {
@@ -409,6 +449,23 @@ bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObje
 btCollisionAlgorithmCreateFunc* ContactWorldImpl::defaultCreateFunc(int t0, int t1) const {
   auto* dispatcher = static_cast<btCollisionDispatcher*>(m_world.getDispatcher());
   return dispatcher->getCollisionConfiguration()->getCollisionAlgorithmCreateFunc(t0, t1);
+}
+
+bool ContactWorldImpl::takesPair(const btCollisionAlgorithmConstructionInfo& ci,
+                                 const btCollisionObjectWrapper* w0,
+                                 const btCollisionObjectWrapper* w1) const {
+  const btCollisionObject* o0 = w0->getCollisionObject();
+  const btCollisionObject* o1 = w1->getCollisionObject();
+  return selects(o0, o1) && pairModel(o0, o1) != BodyModel::Bullet &&
+         ci.m_dispatcher1->needsResponse(o0, o1);
+}
+
+btCollisionAlgorithm* ContactWorldImpl::defaultAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                                         const btCollisionObjectWrapper* w0,
+                                                         const btCollisionObjectWrapper* w1) const {
+  return defaultCreateFunc(w0->getCollisionShape()->getShapeType(),
+                           w1->getCollisionShape()->getShapeType())
+      ->CreateCollisionAlgorithm(ci, w0, w1);
 }
 
 PairSlot* ContactWorldImpl::newSlot() {
@@ -1329,10 +1386,11 @@ class InstalledWorld : public ContactWorldImpl {
       throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
     btCollisionConfiguration* config = dispatcher->getCollisionConfiguration();
     const int pool = config->getCollisionAlgorithmPool()->getElementSize();
-    if (pool < static_cast<int>(sizeof(VolumeContactAlgorithm))) {
+    const size_t needed = std::max(sizeof(VolumeContactAlgorithm), sizeof(CompoundVolumeAlgorithm));
+    if (pool < static_cast<int>(needed)) {
       throw InvalidInput("install: the collision configuration's algorithm pool holds " +
                          std::to_string(pool) + "-byte elements; volume contact needs " +
-                         std::to_string(sizeof(VolumeContactAlgorithm)) +
+                         std::to_string(needed) +
                          " (set m_customCollisionAlgorithmMaxElementSize)");
     }
     // Every shape already in the world must build: errors belong here, not mid-step.
@@ -1362,6 +1420,15 @@ class InstalledWorld : public ContactWorldImpl {
     }
     for (int a : kPlanarTypes)
       for (int b : kPlanarTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
+    // Compounds against all of those and each other: child AABBs padded by their reach.
+    m_compound = std::make_unique<CompoundVolumeAlgorithm::CreateFunc>(this, false);
+    m_compoundSwapped = std::make_unique<CompoundVolumeAlgorithm::CreateFunc>(this, true);
+    forCompoundPairs([&](int other) {
+      dispatcher->registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, other, m_compound.get());
+      if (other != COMPOUND_SHAPE_PROXYTYPE)
+        dispatcher->registerCollisionCreateFunc(other, COMPOUND_SHAPE_PROXYTYPE,
+                                                m_compoundSwapped.get());
+    });
     dropPairAlgorithms(world);
     // The force stage around the world's solver; the world must not free that solver.
     m_owned = ownsSolver(world);
@@ -1387,6 +1454,10 @@ class InstalledWorld : public ContactWorldImpl {
     }
     for (int a : kPlanarTypes)
       for (int b : kPlanarTypes) restoreFunc(a, b);
+    forCompoundPairs([&](int other) {
+      restoreFunc(COMPOUND_SHAPE_PROXYTYPE, other);
+      restoreFunc(other, COMPOUND_SHAPE_PROXYTYPE);
+    });
     dropPairAlgorithms(m_w);
     m_w.setConstraintSolver(m_stage->inner());
     ownsSolver(m_w) = m_owned;
@@ -1394,7 +1465,18 @@ class InstalledWorld : public ContactWorldImpl {
 
  private:
   btDiscreteDynamicsWorld& m_w;
+  // The types a compound meets through CompoundVolumeAlgorithm.
+  template <class F>
+  static void forCompoundPairs(F f) {
+    for (int t : kSolidTypes) f(t);
+    for (int t : kPlanarTypes) f(t);
+    for (int t : kMeshTypes) f(t);
+    f(STATIC_PLANE_PROXYTYPE);
+    f(COMPOUND_SHAPE_PROXYTYPE);
+  }
+
   std::unique_ptr<VolumeContactAlgorithm::CreateFunc> m_straight, m_swapped;
+  std::unique_ptr<CompoundVolumeAlgorithm::CreateFunc> m_compound, m_compoundSwapped;
   std::unique_ptr<ForceStage> m_stage;
   bool m_owned = false;
 };

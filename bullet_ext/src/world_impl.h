@@ -177,6 +177,10 @@ class ContactWorldImpl : public ContactWorld {
 
   // For the algorithms.
   const ShapeEntry* shape(const btCollisionShape* s);
+  // How far the polyhedra that pairs of s use can reach beyond s->getAabb along any axis: a
+  // tessellated shape's tolerance, 0 for exact shapes, a compound's largest child reach.
+  double aabbReach(const btCollisionShape* s);
+  double entryReach(const ShapeEntry& e) const;
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
@@ -184,6 +188,14 @@ class ContactWorldImpl : public ContactWorld {
   PairKind pairKind(const btCollisionObject* a, int typeA, const btCollisionObject* b,
                     int typeB) const;
   btCollisionAlgorithmCreateFunc* defaultCreateFunc(int type0, int type1) const;
+  // Whether the volume model takes a new pair; the pairs it does not take (not selected, a
+  // body that asked for Bullet's model, no contact response) get the configuration's
+  // default algorithm from defaultAlgorithm.
+  bool takesPair(const btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* w0,
+                 const btCollisionObjectWrapper* w1) const;
+  btCollisionAlgorithm* defaultAlgorithm(btCollisionAlgorithmConstructionInfo& ci,
+                                         const btCollisionObjectWrapper* w0,
+                                         const btCollisionObjectWrapper* w1) const;
   PairSlot* newSlot();
   void freeSlot(PairSlot* slot);
   void record(const PairRecord& r);

@@ -9,8 +9,12 @@
 // What install does:
 //   1. registers the volume contact algorithm with the world's collision dispatcher for
 //      every ordered pair of the shapes it handles (box, convex hull, convex point cloud,
-//      static plane against each; 2D convex and 2D box shapes for the planar model);
-//      pairs the selection rejects keep the configuration's default algorithm;
+//      sphere, cylinder, capsule, cone and multi-sphere against each other and against a
+//      static plane, a triangle mesh or a height field; 2D convex and 2D box shapes for the
+//      planar model), and a compound
+//      algorithm for a btCompoundShape against any of those or another compound, which pads
+//      the AABBs by which it picks child pairs by the tessellations' reach beyond them;
+//      pairs the selection rejects keep the configuration's default algorithms;
 //   2. wraps the world's constraint solver in the force stage, the one place that writes
 //      penalty forces into bodies: it computes every recorded pair's contact at this step's
 //      positions, applies the forces in prepareSolve (so they enter this step's velocity

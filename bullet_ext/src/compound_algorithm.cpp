@@ -1,0 +1,133 @@
+#include "compound_algorithm.h"
+
+#include <BulletCollision/BroadphaseCollision/btDispatcher.h>
+#include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btManifoldResult.h>
+#include <BulletCollision/CollisionShapes/btCompoundShape.h>
+#include <LinearMath/btAabbUtil2.h>
+
+#include "world_impl.h"
+
+namespace bullet_ext {
+
+CompoundVolumeAlgorithm::CompoundVolumeAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                                                 const btCollisionObjectWrapper* body0Wrap,
+                                                 const btCollisionObjectWrapper* body1Wrap,
+                                                 ContactWorldImpl* world, bool swapped)
+    : btActivatingCollisionAlgorithm(ci, body0Wrap, body1Wrap),
+      m_world(world),
+      m_swapped(swapped) {}
+
+CompoundVolumeAlgorithm::~CompoundVolumeAlgorithm() {
+  for (int i = 0; i < m_children.size(); ++i) freeChild(i);
+}
+
+void CompoundVolumeAlgorithm::freeChild(int index) {
+  if (btCollisionAlgorithm* algo = m_children[index]) {
+    algo->~btCollisionAlgorithm();
+    m_dispatcher->freeCollisionAlgorithm(algo);
+    m_children[index] = nullptr;
+  }
+}
+
+void CompoundVolumeAlgorithm::getAllContactManifolds(btManifoldArray& manifolds) {
+  for (int i = 0; i < m_children.size(); ++i)
+    if (m_children[i]) m_children[i]->getAllContactManifolds(manifolds);
+}
+
+void CompoundVolumeAlgorithm::processCollision(const btCollisionObjectWrapper* body0Wrap,
+                                               const btCollisionObjectWrapper* body1Wrap,
+                                               const btDispatcherInfo& info,
+                                               btManifoldResult* resultOut) {
+  const btCollisionObjectWrapper* compoundWrap = m_swapped ? body1Wrap : body0Wrap;
+  const btCollisionObjectWrapper* otherWrap = m_swapped ? body0Wrap : body1Wrap;
+  const auto* compound = static_cast<const btCompoundShape*>(compoundWrap->getCollisionShape());
+  const int n = compound->getNumChildShapes();
+
+  // A compound whose children were added or removed: every child pair starts afresh.
+  if (compound->getUpdateRevision() != m_revision || m_children.size() != n) {
+    for (int i = 0; i < m_children.size(); ++i) freeChild(i);
+    m_children.resize(n, nullptr);
+    m_revision = compound->getUpdateRevision();
+  }
+
+  // Bullet's own child algorithms: their points are refreshed against the current poses.
+  if (resultOut) {
+    btManifoldArray manifolds;
+    getAllContactManifolds(manifolds);
+    for (int m = 0; m < manifolds.size(); ++m) {
+      if (manifolds[m]->getNumContacts() == 0) continue;
+      resultOut->setPersistentManifold(manifolds[m]);
+      resultOut->refreshContactPoints();
+      resultOut->setPersistentManifold(nullptr);
+    }
+  }
+
+  // The other body's AABB, padded by how far its polyhedra reach beyond it.
+  btVector3 otherLo, otherHi;
+  otherWrap->getCollisionShape()->getAabb(otherWrap->getWorldTransform(), otherLo, otherHi);
+  const btScalar otherReach = btScalar(m_world->aabbReach(otherWrap->getCollisionShape()));
+  otherLo -= btVector3(otherReach, otherReach, otherReach);
+  otherHi += btVector3(otherReach, otherReach, otherReach);
+
+  const bool resultHasCompoundFirst =
+      resultOut && resultOut->getBody0Internal() == compoundWrap->getCollisionObject();
+  for (int i = 0; i < n; ++i) {
+    // The child's padded AABB against the other's: apart, its pair (if any) ends.
+    const btCollisionShape* child = compound->getChildShape(i);
+    const btTransform& X_CK = compound->getChildTransform(i);
+    const btTransform X_WK = compoundWrap->getWorldTransform() * X_CK;
+    btVector3 lo, hi;
+    child->getAabb(X_WK, lo, hi);
+    const btScalar reach = btScalar(m_world->aabbReach(child));
+    lo -= btVector3(reach, reach, reach);
+    hi += btVector3(reach, reach, reach);
+    if (!TestAabbAgainstAabb2(lo, hi, otherLo, otherHi)) {
+      freeChild(i);
+      continue;
+    }
+
+    // The child as a body of its own, posed in the world; its pair made on first meeting.
+    btTransform preTransform = X_CK;
+    if (compoundWrap->m_preTransform) preTransform = preTransform * *compoundWrap->m_preTransform;
+    const btCollisionObjectWrapper childWrap(
+        compoundWrap, child, compoundWrap->getCollisionObject(), X_WK, preTransform, -1, i);
+    if (!m_children[i])
+      m_children[i] =
+          m_dispatcher->findAlgorithm(&childWrap, otherWrap, nullptr, BT_CONTACT_POINT_ALGORITHMS);
+
+    // The result names the child while it runs (Bullet's child algorithms write points
+    // through it).
+    const btCollisionObjectWrapper* saved = nullptr;
+    if (resultOut) {
+      if (resultHasCompoundFirst) {
+        saved = resultOut->getBody0Wrap();
+        resultOut->setBody0Wrap(&childWrap);
+        resultOut->setShapeIdentifiersA(-1, i);
+      } else {
+        saved = resultOut->getBody1Wrap();
+        resultOut->setBody1Wrap(&childWrap);
+        resultOut->setShapeIdentifiersB(-1, i);
+      }
+    }
+    m_children[i]->processCollision(&childWrap, otherWrap, info, resultOut);
+    if (resultOut) {
+      if (resultHasCompoundFirst)
+        resultOut->setBody0Wrap(saved);
+      else
+        resultOut->setBody1Wrap(saved);
+    }
+  }
+}
+
+btCollisionAlgorithm* CompoundVolumeAlgorithm::CreateFunc::CreateCollisionAlgorithm(
+    btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0Wrap,
+    const btCollisionObjectWrapper* body1Wrap) {
+  // Pairs the volume model does not take keep Bullet's compound algorithms.
+  if (!m_world->takesPair(ci, body0Wrap, body1Wrap))
+    return m_world->defaultAlgorithm(ci, body0Wrap, body1Wrap);
+  void* mem = ci.m_dispatcher1->allocateCollisionAlgorithm(sizeof(CompoundVolumeAlgorithm));
+  return new (mem) CompoundVolumeAlgorithm(ci, body0Wrap, body1Wrap, m_world, m_swapped);
+}
+
+}  // namespace bullet_ext

@@ -1,0 +1,65 @@
+// The compound algorithm of volume pairs (internal).
+//
+// Bullet's btCompoundCollisionAlgorithm processes a child pair only while the child's AABB,
+// as its shape's getAabb reports it, meets the other body's, and frees the child's algorithm
+// as soon as they stop meeting. That suits exact shapes, which their AABBs bound. A
+// tessellated shape's polyhedron reaches beyond its AABB by up to its tolerance (every vertex
+// lies within it of the true surface, tessellation.h), so a child pair would begin after its
+// polyhedra overlap and end before they part, and φ would jump at both ends.
+//
+// This algorithm does the same with both AABBs padded by those reaches
+// (ContactWorldImpl::aabbReach): a child pair lives for as long as its polyhedra can overlap.
+// It tests every child once per step, as Bullet's own algorithm tests every live child to
+// free it. Child pairs are dispatched, so each gets the volume algorithm, or Bullet's own for
+// a type the volume model does not handle; the manifolds of those are refreshed and reported
+// as Bullet's compound algorithm does. Nested compounds and pairs of compounds nest: a child
+// that is a compound, or a child against a compound, is dispatched here again.
+#pragma once
+
+#include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>
+#include <BulletCollision/CollisionDispatch/btCollisionCreateFunc.h>
+#include <LinearMath/btAlignedObjectArray.h>
+
+namespace bullet_ext {
+
+class ContactWorldImpl;
+
+class CompoundVolumeAlgorithm : public btActivatingCollisionAlgorithm {
+ public:
+  CompoundVolumeAlgorithm(const btCollisionAlgorithmConstructionInfo& ci,
+                          const btCollisionObjectWrapper* body0Wrap,
+                          const btCollisionObjectWrapper* body1Wrap, ContactWorldImpl* world,
+                          bool swapped);
+  ~CompoundVolumeAlgorithm() override;
+
+  void processCollision(const btCollisionObjectWrapper* body0Wrap,
+                        const btCollisionObjectWrapper* body1Wrap, const btDispatcherInfo& info,
+                        btManifoldResult* resultOut) override;
+  btScalar calculateTimeOfImpact(btCollisionObject*, btCollisionObject*, const btDispatcherInfo&,
+                                 btManifoldResult*) override {
+    return btScalar(1.0);
+  }
+  void getAllContactManifolds(btManifoldArray& manifolds) override;
+
+  // Registered for a compound against every type the volume model handles, compounds
+  // included; pairs the volume model does not take keep Bullet's compound algorithms.
+  struct CreateFunc : public btCollisionAlgorithmCreateFunc {
+    explicit CreateFunc(ContactWorldImpl* world, bool swapped) : m_world(world) {
+      m_swapped = swapped;
+    }
+    btCollisionAlgorithm* CreateCollisionAlgorithm(
+        btCollisionAlgorithmConstructionInfo& ci, const btCollisionObjectWrapper* body0Wrap,
+        const btCollisionObjectWrapper* body1Wrap) override;
+    ContactWorldImpl* m_world;
+  };
+
+ private:
+  void freeChild(int index);
+
+  ContactWorldImpl* m_world;
+  bool m_swapped;  // the compound is body 1
+  int m_revision = -1;
+  btAlignedObjectArray<btCollisionAlgorithm*> m_children;  // by child index, null when apart
+};
+
+}  // namespace bullet_ext
