@@ -680,6 +680,38 @@ TEST(Compound, TessellatedChildrenBounceAsTheShapeAlone) {
   }
 }
 
+// A compound of many children: a plate of 16 boxes above a cylinder that lies on its side,
+// bouncing on the cylinder. With the compound's AABB tree the children are found through
+// it, padded by the largest child reach; without it each child's AABB is tested. Both must
+// give the same bounce to the last bit (children run in index order either way), and an
+// elastic one: the tree's padding must cover the cylinder's reach as the per-child test does.
+TEST(Compound, TreeAndPerChildSearchesAgree) {
+  btCylinderShapeZ cylinder(btVector3(0.1, 0.1, 0.15));
+  btBoxShape tile(btVector3(0.04, 0.04, 0.04));
+  auto plate = [&](bool tree) {
+    auto* compound = new btCompoundShape(tree);
+    for (int i = 0; i < 16; ++i) {
+      // Compound x is the world's -z once the body lies on its side: the tiles sit above.
+      const btVector3 at(-0.2, -0.15 + 0.1 * (i % 4), -0.15 + 0.1 * (i / 4));
+      compound->addChildShape(pose(at), &tile);
+    }
+    compound->addChildShape(pose(btVector3(0, 0, 0)), &cylinder);
+    EXPECT_EQ(compound->getDynamicAabbTree() != nullptr, tree);
+    return compound;
+  };
+  for (const bool floorFirst : {false, true}) {
+    SCOPED_TRACE(floorFirst ? "floor first" : "floor second");
+    BounceDef bd;
+    bd.floorFirst = floorFirst;
+    const Bounce withTree = bounceOn(plate(true), 0.1, 2e10, bd);
+    const Bounce perChild = bounceOn(plate(false), 0.1, 2e10, bd);
+    EXPECT_GT(withTree.contactSteps, 100);
+    EXPECT_EQ(withTree.contactSteps, perChild.contactSteps);
+    EXPECT_EQ(withTree.energyError, perChild.energyError);
+    EXPECT_LT(withTree.energyError, 1e-6);
+  }
+}
+
 // A child of a type the volume model does not handle (a btConvexTriangleMeshShape) keeps
 // Bullet's algorithm inside the compound algorithm, with its manifold: the compound lands on
 // a box and rests on that child, whose rigid contacts carry it.

@@ -9,13 +9,20 @@
 //
 // This algorithm does the same with both AABBs padded by those reaches
 // (ContactWorldImpl::aabbReach): a child pair lives for as long as its polyhedra can overlap.
-// It tests every child once per step, as Bullet's own algorithm tests every live child to
-// free it. Child pairs are dispatched, so each gets the volume algorithm, or Bullet's own for
-// a type the volume model does not handle; the manifolds of those are refreshed and reported
-// as Bullet's compound algorithm does. Nested compounds and pairs of compounds nest: a child
-// that is a compound, or a child against a compound, is dispatched here again.
+// With the compound's AABB tree (btCompoundShape's default), the children are found as the
+// leaves that meet the other body's AABB in the compound's frame, padded by the other's reach
+// and the largest child reach; without it every child's AABB is tested in the world frame.
+// Either test holds both polyhedra, so a child it leaves out cannot overlap. The largest child
+// reach is taken when the compound's revision changes: a child whose scaling changes needs
+// btCompoundShape::updateChildTransform (or a new child) as Bullet's own tree does. Children
+// are processed in index order on both paths. Child pairs are dispatched, so each gets the volume
+// algorithm, or Bullet's own for a type the volume model does not handle; the manifolds of those
+// are refreshed and reported as Bullet's compound algorithm does. Nested compounds and pairs of
+// compounds nest: a child that is a compound, or a child against a compound, is dispatched here
+// again.
 #pragma once
 
+#include <BulletCollision/BroadphaseCollision/btDbvt.h>
 #include <BulletCollision/CollisionDispatch/btActivatingCollisionAlgorithm.h>
 #include <BulletCollision/CollisionDispatch/btCollisionCreateFunc.h>
 #include <LinearMath/btAlignedObjectArray.h>
@@ -55,11 +62,17 @@ class CompoundVolumeAlgorithm : public btActivatingCollisionAlgorithm {
 
  private:
   void freeChild(int index);
+  void processChild(int index, const btCollisionObjectWrapper* compoundWrap,
+                    const btCollisionObjectWrapper* otherWrap, const btDispatcherInfo& info,
+                    btManifoldResult* resultOut);
 
   ContactWorldImpl* m_world;
   bool m_swapped;  // the compound is body 1
   int m_revision = -1;
+  double m_childReach = 0.0;                               // the largest child reach, at m_revision
   btAlignedObjectArray<btCollisionAlgorithm*> m_children;  // by child index, null when apart
+  btAlignedObjectArray<char> m_met;                        // this step's children, by index
+  btNodeStack m_stack;                                     // the tree query's
 };
 
 }  // namespace bullet_ext
