@@ -533,8 +533,8 @@ TEST(BulletSmoothShapes, AxisVariantsAndSizesMatchBullet) {
 
 // The bound the world's compound algorithm pads Bullet's AABBs by (world.cpp, aabbReach):
 // under any pose, every vertex of a shape's polyhedron lies within its AABB, as getAabb
-// reports it, grown by the achieved tolerance; a refined patch's by the larger of that and
-// the coarse definition's tolerance. The reference is Bullet's getAabb at the same pose.
+// reports it, grown by the polyhedron's achieved tolerance (for a refined patch the larger of
+// its patch and outside tolerances). The reference is Bullet's getAabb at the same pose.
 // Regression: the cylinder's vertices do reach beyond the AABB, by which Bullet's compound
 // algorithm used to drop a child pair that still overlapped.
 TEST(BulletSmoothShapes, PolyhedraReachBeyondTheAabbByAtMostTheTolerance) {
@@ -553,26 +553,40 @@ TEST(BulletSmoothShapes, PolyhedraReachBeyondTheAabbByAtMostTheTolerance) {
   double cylinderPoke = 0;
   for (const btCollisionShape* s : std::initializer_list<const btCollisionShape*>{
            &cylinder, &capsule, &cone, &ellipsoid, &twoBalls}) {
-    for (const double tolerance : {0.0, 0.01}) {
+    int patches = 0;
+    for (const double tolerance : {0.0, 0.01, 0.03}) {
       TessellationDef def = defaultTessellationDef();
       def.tolerance = tolerance;
       const Tessellation coarse = makeSmoothPolyhedron(*s, def);
-      const double reach = coarse.tolerance * coarse.size;
-      const double refinedReach = std::max(reach, tessellationTolerance(def) * coarse.size);
-      std::vector<std::pair<Tessellation, double>> polyhedra{{coarse, reach}};
-      // Patches as the world makes them: on the coarse grid, or on a grid of their own.
-      for (int k = 0; k < 4; ++k) {
-        RefinementDef patch = defaultRefinementDef();
-        patch.direction = Vec3(u(rng), u(rng), u(rng)).normalized();
-        patch.tolerance = 0.25 * tessellationTolerance(def);
-        if (k % 2 == 0) patch.coarseSegments = coarse.segments;
-        polyhedra.emplace_back(makeRefinedSmoothPolyhedron(*s, def, patch), refinedReach);
+      std::vector<std::pair<Tessellation, double>> polyhedra{
+          {coarse, coarse.tolerance * coarse.size}};
+      // Patches as the world makes them (world.cpp, patchShapes): the patch tolerance of the
+      // default patchDepth, the automatic half angle's order or wider ones a user may set, on the
+      // coarse grid or on a grid of their own. The bound is each patch's own achieved
+      // tolerance, which the world records when it makes one; it can exceed the coarse one.
+      for (const double halfAngle : {0.3, 0.8, 1.15}) {
+        for (const bool ownGrid : {false, true}) {
+          if (ownGrid && halfAngle > 0.3) continue;  // searching the grid is slow
+          RefinementDef patch = defaultRefinementDef();
+          patch.direction = Vec3(u(rng), u(rng), u(rng)).normalized();
+          patch.tolerance = tessellationTolerance(0.0, 0.01, VertexPlacement::VolumePreserving);
+          patch.halfAngle = halfAngle;
+          if (!ownGrid) patch.coarseSegments = coarse.segments;
+          try {
+            Tessellation t = makeRefinedSmoothPolyhedron(*s, def, patch);
+            const double allowed = std::max(t.tolerance, t.patchTolerance) * t.size;
+            polyhedra.emplace_back(std::move(t), allowed);
+            ++patches;
+          } catch (const InvalidInput&) {
+            // Beyond the capacity: the world then asks for a coarser patch.
+          }
+        }
       }
       // Random poses, and poses near the axes, where the AABB is tight.
       for (int pose = 0; pose < 40; ++pose) {
         const Mat3 R = pose % 2 ? randomRotation(rng)
-                                : Mat3(rotationAbout(Vec3::UnitX(), kPi / 2 * (pose % 4)) *
-                                       rotationAbout(Vec3::UnitY(), kPi / 2 * (pose % 3)) *
+                                : Mat3(rotationAbout(Vec3::UnitX(), kPi / 2 * (pose / 2 % 4)) *
+                                       rotationAbout(Vec3::UnitY(), kPi / 2 * (pose / 8 % 4)) *
                                        rotationAbout(Vec3(u(rng), u(rng), u(rng)).normalized(),
                                                      1e-3 * u(rng)));
         btTransform X;
@@ -592,6 +606,7 @@ TEST(BulletSmoothShapes, PolyhedraReachBeyondTheAabbByAtMostTheTolerance) {
         }
       }
     }
+    EXPECT_GE(patches, 4) << s->getName();
   }
   EXPECT_GT(cylinderPoke, 1e-5);
 }

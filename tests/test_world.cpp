@@ -582,6 +582,9 @@ Bounce bounceOn(btCollisionShape* shape, double bottom, double kn, const BounceD
   }
   EXPECT_EQ(cw->ledger().contacts, 0) << "still in contact";
   EXPECT_GT(a->getLinearVelocity().z(), 0.2) << "bounced";
+  // No pair arrived overlapping (with refined patches it would keep the coarse polyhedra).
+  for (const std::string& w : cw->warnings())
+    EXPECT_EQ(w.find("already overlapping"), std::string::npos) << w;
   return {std::abs(cw->ledger().total() - E0) / E0, steps};
 }
 Bounce bounceOnABox(btCollisionShape* shape, double bottom, double kn) {
@@ -714,10 +717,11 @@ TEST(Compound, TreeAndPerChildSearchesAgree) {
 
 // A child of a type the volume model does not handle (a btConvexTriangleMeshShape) keeps
 // Bullet's algorithm inside the compound algorithm, with its manifold: the compound lands on
-// a box and rests on that child, whose rigid contacts carry it.
+// a box and rests on that child, posed off the compound's origin, directly or through a nested
+// compound, in both dispatch orders. Every manifold point obeys Bullet's invariant: its local
+// points, carried by the manifold's two bodies, are its world points (a point filed under the
+// wrong body's frame, by a result that named the wrong body, breaks it).
 TEST(Compound, UnhandledChildKeepsBulletsContacts) {
-  BulletWorld W(btVector3(0, 0, -9.81));
-  W.add(new btBoxShape(btVector3(1, 1, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
   btTriangleMesh mesh;
   const btVector3 p[4] = {{-0.1, -0.1, 0}, {0.15, -0.1, 0}, {0, 0.12, 0}, {0, 0, 0.2}};
   mesh.addTriangle(p[0], p[2], p[1]);
@@ -725,16 +729,48 @@ TEST(Compound, UnhandledChildKeepsBulletsContacts) {
   mesh.addTriangle(p[1], p[2], p[3]);
   mesh.addTriangle(p[2], p[0], p[3]);
   btConvexTriangleMeshShape tetra(&mesh);
-  auto* compound = new btCompoundShape();
-  compound->addChildShape(pose(btVector3(0, 0, 0)), &tetra);
-  btRigidBody* body = W.add(compound, 1.0, pose(btVector3(0, 0, 0.05)));
-  auto cw = install(W.world(), elasticDef());
-  for (int i = 0; i < 5000; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
-  EXPECT_EQ(cw->ledger().contacts, 0);  // no volume pair
-  // It rests on its base face, inflated by Bullet's margin: the manifold's points, refreshed
-  // every step, hold it there.
-  EXPECT_NEAR(body->getWorldTransform().getOrigin().z(), tetra.getMargin(), 2e-3);
-  EXPECT_LT(body->getLinearVelocity().length(), 1e-2);
+  const btTransform X_CK = pose(btVector3(0.07, -0.05, 0.03), btQuaternion(btVector3(0, 0, 1), 0.6));
+  for (const bool floorFirst : {false, true}) {
+    for (const bool nested : {false, true}) {
+      SCOPED_TRACE(::testing::Message() << (floorFirst ? "floor first" : "floor second")
+                                        << (nested ? ", nested" : ""));
+      BulletWorld W(btVector3(0, 0, -9.81));
+      auto addFloor = [&] {
+        return W.add(new btBoxShape(btVector3(1, 1, 0.1)), 0.0, pose(btVector3(0.1, 0.2, -0.1)));
+      };
+      if (floorFirst) addFloor();
+      btCompoundShape inner;
+      inner.addChildShape(X_CK, &tetra);
+      auto* compound = new btCompoundShape();
+      // Nested: the inner compound holds the tetrahedron, posed by the identity.
+      if (nested)
+        compound->addChildShape(pose(btVector3(0, 0, 0)), &inner);
+      else
+        compound->addChildShape(X_CK, &tetra);
+      btRigidBody* body = W.add(compound, 1.0, pose(btVector3(0.3, 0.2, 0.05)));
+      if (!floorFirst) addFloor();
+      auto cw = install(W.world(), elasticDef());
+      for (int i = 0; i < 3000; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
+      EXPECT_EQ(cw->ledger().contacts, 0);  // no volume pair
+      // It rests on the tetrahedron's base, inflated by Bullet's margin.
+      EXPECT_NEAR(body->getWorldTransform().getOrigin().z(), tetra.getMargin() - 0.03, 2e-3);
+      EXPECT_LT(body->getLinearVelocity().length(), 1e-2);
+      int points = 0;
+      btDispatcher* d = W.world().getDispatcher();
+      for (int m = 0; m < d->getNumManifolds(); ++m) {
+        const btPersistentManifold* mf = d->getManifoldByIndexInternal(m);
+        for (int k = 0; k < mf->getNumContacts(); ++k) {
+          const btManifoldPoint& pt = mf->getContactPoint(k);
+          const btVector3 a = mf->getBody0()->getWorldTransform() * pt.m_localPointA;
+          const btVector3 b = mf->getBody1()->getWorldTransform() * pt.m_localPointB;
+          EXPECT_LT((a - pt.getPositionWorldOnA()).length(), 1e-4);  // it moved since
+          EXPECT_LT((b - pt.getPositionWorldOnB()).length(), 1e-4);
+          ++points;
+        }
+      }
+      EXPECT_GE(points, 3);  // a face resting: several points
+    }
+  }
 }
 
 // Bullet's broadphase pads each AABB by gContactBreakingThreshold and frees a pair's algorithm

@@ -2,6 +2,7 @@
 
 #include <BulletCollision/BroadphaseCollision/btDispatcher.h>
 #include <BulletCollision/CollisionDispatch/btCollisionObjectWrapper.h>
+#include <BulletCollision/CollisionDispatch/btCompoundCollisionAlgorithm.h>
 #include <BulletCollision/CollisionDispatch/btManifoldResult.h>
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <LinearMath/btAabbUtil2.h>
@@ -50,8 +51,12 @@ void CompoundVolumeAlgorithm::processCollision(const btCollisionObjectWrapper* b
     for (int i = 0; i < m_children.size(); ++i) freeChild(i);
     m_children.resize(n, nullptr);
     m_met.resize(n, 0);
-    m_childReach = m_world->aabbReach(compound);
     m_revision = compound->getUpdateRevision();
+    m_generation = -1;
+  }
+  if (m_generation != m_world->reachGeneration()) {
+    m_childReach = m_world->aabbReach(compound);
+    m_generation = m_world->reachGeneration();
   }
 
   // Bullet's own child algorithms: their points are refreshed against the current poses.
@@ -101,9 +106,11 @@ void CompoundVolumeAlgorithm::processCollision(const btCollisionObjectWrapper* b
     }
   }
 
-  // In index order: a child that meets is processed, a child apart loses its pair.
+  // In index order: a child that meets is processed, a child apart (or vetoed by Bullet's
+  // child-pair callback) loses its pair.
   for (int i = 0; i < n; ++i) {
-    if (m_met[i])
+    if (m_met[i] && (!gCompoundChildShapePairCallback ||
+                     gCompoundChildShapePairCallback(other, compound->getChildShape(i))))
       processChild(i, compoundWrap, otherWrap, info, resultOut);
     else
       freeChild(i);

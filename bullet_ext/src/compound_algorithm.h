@@ -13,13 +13,15 @@
 // leaves that meet the other body's AABB in the compound's frame, padded by the other's reach
 // and the largest child reach; without it every child's AABB is tested in the world frame.
 // Either test holds both polyhedra, so a child it leaves out cannot overlap. The largest child
-// reach is taken when the compound's revision changes: a child whose scaling changes needs
-// btCompoundShape::updateChildTransform (or a new child) as Bullet's own tree does. Children
-// are processed in index order on both paths. Child pairs are dispatched, so each gets the volume
-// algorithm, or Bullet's own for a type the volume model does not handle; the manifolds of those
-// are refreshed and reported as Bullet's compound algorithm does. Nested compounds and pairs of
-// compounds nest: a child that is a compound, or a child against a compound, is dispatched here
-// again.
+// reach is taken again when the compound's revision changes or a refined patch reaches
+// farther than before (ContactWorldImpl::reachGeneration); the tree's leaves are Bullet's, so
+// a child whose scaling changes needs btCompoundShape::updateChildTransform, as Bullet's own
+// algorithm does. gCompoundChildShapePairCallback, when set, vetoes child pairs as it does in
+// Bullet's algorithm. Children are processed in index order on both paths. Child pairs are
+// dispatched, so each gets the volume algorithm, or Bullet's own for a type the volume model does
+// not handle; the manifolds of those are refreshed and reported as Bullet's compound algorithm
+// does. Nested compounds and pairs of compounds nest: a child that is a compound, or a child
+// against a compound, is dispatched here again.
 #pragma once
 
 #include <BulletCollision/BroadphaseCollision/btDbvt.h>
@@ -69,7 +71,8 @@ class CompoundVolumeAlgorithm : public btActivatingCollisionAlgorithm {
   ContactWorldImpl* m_world;
   bool m_swapped;  // the compound is body 1
   int m_revision = -1;
-  double m_childReach = 0.0;                               // the largest child reach, at m_revision
+  double m_childReach = 0.0;  // the largest child reach, at m_revision and m_generation
+  long m_generation = -1;
   btAlignedObjectArray<btCollisionAlgorithm*> m_children;  // by child index, null when apart
   btAlignedObjectArray<char> m_met;                        // this step's children, by index
   btNodeStack m_stack;                                     // the tree query's

@@ -388,14 +388,7 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
     // pair's algorithm once the padded AABBs part: a polyhedron reaching farther than that
     // can lose its pair while it still overlaps.
     const double reach = entryReach(e);
-    if (reach > gContactBreakingThreshold) {
-      warn(std::string("a ") + s->getName() + "'s polyhedron reaches " + num(reach) +
-           " beyond its AABB, more than gContactBreakingThreshold (" +
-           num(gContactBreakingThreshold) +
-           ") by which Bullet's broadphase pads each AABB: a pair whose reaches add up to more "
-           "than twice that ends while its polyhedra overlap, and energy jumps; lower "
-           "def.tessellationTolerance or raise gContactBreakingThreshold");
-    }
+    if (reach > gContactBreakingThreshold) warnReach(*s, reach);
     return &e;
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
@@ -415,21 +408,44 @@ double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
   }
   if (!handled(s->getShapeType())) return 0.0;
   const ShapeEntry* e = shape(s);
-  return e ? entryReach(*e) : 0.0;
+  if (!e) return 0.0;
+  // With refined patches a pair must also exist from when its polyhedra come within the
+  // refinement gap (patchShapes), or it would arrive overlapping and keep the coarse ones.
+  // Each side pads by its own share: refinementGap · size, or 4 · tolerance.
+  double share = 0.0;
+  if (m_def.refinePatches && e->refinable) {
+    share = m_def.refinementGap > 0 ? m_def.refinementGap * e->polyhedron.size : 4.0 * e->tolerance;
+  }
+  return entryReach(*e) + share;
 }
 
 double ContactWorldImpl::entryReach(const ShapeEntry& e) const {
-  // A tessellation's vertices lie within its tolerance of the true surface, which getAabb
-  // bounds. A refined patch meets the patch tolerance inside the patch and the coarse
-  // definition's elsewhere, on a grid of its own: the larger of the two tolerances bounds it.
+  // A tessellation's vertices lie within its achieved tolerance of the true surface, which
+  // getAabb bounds; so do a refined patch's, within its own (the larger of its patch and
+  // outside tolerances, which may exceed the coarse one: its vertex offsets are its own).
   if (!e.smooth) return 0.0;
   double reach = e.tolerance;
-  if (m_def.refinePatches && e.refinable) {
-    TessellationDef coarse = defaultTessellationDef();
-    coarse.tolerance = m_def.tessellationTolerance;
-    reach = std::max(reach, tessellationTolerance(coarse) * e.polyhedron.size);
+  if (e.refinable) {
+    if (auto it = m_patchReach.find(e.refinable); it != m_patchReach.end())
+      reach = std::max(reach, it->second);
   }
   return reach;
+}
+
+void ContactWorldImpl::notePatchReach(const btCollisionShape& shape, double reach) {
+  double& r = m_patchReach[&shape];
+  if (!(reach > r)) return;
+  r = reach;
+  ++m_reachGeneration;
+  if (reach > gContactBreakingThreshold) warnReach(shape, reach);
+}
+
+void ContactWorldImpl::warnReach(const btCollisionShape& s, double reach) {
+  warn(std::string("a ") + s.getName() + "'s polyhedron reaches " + num(reach) +
+       " beyond its AABB, more than gContactBreakingThreshold (" + num(gContactBreakingThreshold) +
+       ") by which Bullet's broadphase pads each AABB: a pair whose reaches add up to more than "
+       "twice that ends while its polyhedra overlap, and energy jumps; lower "
+       "def.tessellationTolerance (or def.patchDepth) or raise gContactBreakingThreshold");
 }
 
 bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObject* b) const {
@@ -709,6 +725,7 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
             out = e;
             out.polyhedron = std::move(t.polyhedron);
             out.tolerance = t.patchTolerance * t.size;
+            notePatchReach(*e.refinable, std::max(t.tolerance, t.patchTolerance) * t.size);
             break;
           } catch (const InvalidInput& error) {
             // Beyond the capacity: the finest patch that fits.

@@ -177,10 +177,15 @@ class ContactWorldImpl : public ContactWorld {
 
   // For the algorithms.
   const ShapeEntry* shape(const btCollisionShape* s);
-  // How far the polyhedra that pairs of s use can reach beyond s->getAabb along any axis: a
-  // tessellated shape's tolerance, 0 for exact shapes, a compound's largest child reach.
+  // How far a pair test must pad s->getAabb along each axis: how far the polyhedra that pairs
+  // of s use can reach beyond it (entryReach: a tessellated shape's achieved tolerance, or a
+  // refined patch's; 0 for exact shapes), plus, with refined patches, the shape's share of the
+  // refinement gap; for a compound, its largest child's.
   double aabbReach(const btCollisionShape* s);
   double entryReach(const ShapeEntry& e) const;
+  // Raised whenever a refined patch reaches farther than any before it for its shape, so that
+  // a cached reach can tell it is stale.
+  long reachGeneration() const { return m_reachGeneration; }
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
@@ -213,6 +218,8 @@ class ContactWorldImpl : public ContactWorld {
   void restore();
 
  private:
+  void notePatchReach(const btCollisionShape& shape, double reach);
+  void warnReach(const btCollisionShape& shape, double reach);
   void resolveMaterial(const PairRecord& r);
   void conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const;
   void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
@@ -234,6 +241,9 @@ class ContactWorldImpl : public ContactWorld {
   btGjkEpaPenetrationDepthSolver m_epa;
 
   std::unordered_map<const btCollisionShape*, ShapeEntry> m_shapes;
+  // The farthest any refined patch of a shape has reached beyond its AABB (aabbReach).
+  std::unordered_map<const btCollisionShape*, double> m_patchReach;
+  long m_reachGeneration = 0;
   std::unordered_map<const btCollisionObject*, Material> m_materials;
   std::unordered_map<const btCollisionObject*, bool> m_flags;
   std::unordered_map<const btCollisionObject*, BodyModel> m_models;
