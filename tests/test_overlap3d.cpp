@@ -499,13 +499,16 @@ TEST(Overlap3DBoxes, BoxAgainstSmallBodiesAgreesWithTheGeneralPath) {
                                               : randomHull(rng, 6 + trial % 30);
     const double frac = std::pow(10.0, -4.0 + 4.0 * (trial % 9) / 8.0);
     const Pose3 X = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
-    long before = internal::boxSmallOneSidedCount();
+    // Every call overlaps, so it takes the one-sided branch unless it clips both sides.
+    long before = internal::boxSmallBothSidesCount();
     const Overlap3 o = computeOverlap3(A, B, X);
-    boxFirst += internal::boxSmallOneSidedCount() - before;
+    boxFirst += 1 - (internal::boxSmallBothSidesCount() - before);
+    EXPECT_TRUE(o.overlapping) << trial;
     expectSameOverlap(o, computeOverlap3(hA, B, X), A.volume, trial);
-    before = internal::boxSmallOneSidedCount();
+    before = internal::boxSmallBothSidesCount();
     const Overlap3 r = computeOverlap3(B, A, X.inverse());
-    boxSecond += internal::boxSmallOneSidedCount() - before;
+    boxSecond += 1 - (internal::boxSmallBothSidesCount() - before);
+    EXPECT_TRUE(r.overlapping) << trial;
     expectSameOverlap(r, computeOverlap3(B, hA, X.inverse()), A.volume, trial);
   }
   EXPECT_GT(boxFirst, trials / 2);

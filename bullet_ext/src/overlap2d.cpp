@@ -115,19 +115,23 @@ int clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>&
   return count;
 }
 
-// Integrate one side's pieces; count its chains, and keep the entry of the last chain to
-// begin and the exit of the last to end.
-void integrate(const Piece* pieces, int count, Integrator& integ, SideSums& side, bool withArea,
-               int* chains, Vec2* entry, Vec2* exit) {
+// Integrate one side's pieces.
+void integrate(const Piece* pieces, int count, Integrator& integ, SideSums& side, bool withArea) {
+  for (int i = 0; i < count; ++i)
+    integ.add(pieces[i].p0, pieces[i].p1, pieces[i].n, side, withArea);
+}
+
+// G_B's chains: how many, the entry of the last to begin (g) and the exit of the last to end (h).
+int chainsOf(const Piece* pieces, int count, Vec2& g, Vec2& h) {
+  int chains = 0;
   for (int i = 0; i < count; ++i) {
-    const Piece& p = pieces[i];
-    integ.add(p.p0, p.p1, p.n, side, withArea);
-    if (p.cutStart) {
-      ++*chains;
-      *entry = p.p0;
+    if (pieces[i].cutStart) {
+      ++chains;
+      g = pieces[i].p0;
     }
-    if (p.cutEnd) *exit = p.p1;
+    if (pieces[i].cutEnd) h = pieces[i].p1;
   }
+  return chains;
 }
 
 // B's vertices and normals in A, both polygons' edge lines, and the outside masks, for
@@ -205,13 +209,13 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
 
   Integrator integ;
   SideSums sideA, sideB;
-  int chainsA = 0, chainsB = 0;
-  Vec2 gA = Vec2::Zero(), hA = Vec2::Zero(), g = Vec2::Zero(), h = Vec2::Zero();
   Piece piecesB[N];
   const int countB =
       clipEdges(fr.vB, B.numVertices(), fr.nB, fr.edgesB, fr.outB, fr.lA, InsideB{tol}, piecesB);
+  Vec2 g = Vec2::Zero(), h = Vec2::Zero();
+  const int chainsB = chainsOf(piecesB, countB, g, h);
   if (!query.area) {
-    integrate(piecesB, countB, integ, sideB, false, &chainsB, &g, &h);
+    integrate(piecesB, countB, integ, sideB, false);
   } else {
     // G_B as one chain from g to h: G_A runs from h along A's boundary to g through A's
     // vertices inside B. With none, G_A is one segment on one edge line through g; with one,
@@ -228,15 +232,10 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
         v = i;
       }
     }
-    int chains = 0;
-    for (int i = 0; i < countB; ++i) chains += piecesB[i].cutStart ? 1 : 0;
-    if (chains == 1 && inside <= 1) {
-      for (int i = 0; i < countB; ++i) {
-        if (piecesB[i].cutStart) integ.ref = piecesB[i].p0;
-      }
-      if (inside == 1) integ.ref = A.vertices[v];
+    if (chainsB == 1 && inside <= 1) {
+      integ.ref = inside == 1 ? A.vertices[v] : g;
       integ.haveRef = true;
-      integrate(piecesB, countB, integ, sideB, true, &chainsB, &g, &h);
+      integrate(piecesB, countB, integ, sideB, true);
       sideA.S = -sideB.S;
       sideA.M = -sideB.M;
       sideA.length = inside == 1 ? (h - integ.ref).norm() + (integ.ref - g).norm() : (h - g).norm();
@@ -244,8 +243,8 @@ Overlap2 overlap2(const ConvexPolygon& A, const ConvexPolygon& B, const Pose2& X
       Piece piecesA[N];
       const int countA = clipEdges(A.vertices.data(), A.numVertices(), A.normals.data(), fr.edgesA,
                                    fr.outA, fr.lB, InsideA{tol}, piecesA);
-      integrate(piecesA, countA, integ, sideA, true, &chainsA, &gA, &hA);
-      integrate(piecesB, countB, integ, sideB, true, &chainsB, &g, &h);
+      integrate(piecesA, countA, integ, sideA, true);
+      integrate(piecesB, countB, integ, sideB, true);
     }
   }
 

@@ -663,6 +663,8 @@ uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t f
 // that they meet, hence that the restricted sums are exact; failing that (bodies apart with no
 // separating face plane, or an O thinner than the tolerance), every face is clipped by every
 // plane its vertices lie outside of.
+// Box-and-small-body calls that clipped the box's side too (internal::boxSmallBothSidesCount).
+std::atomic<long> gBoxSmallBothSides{0};
 bool boxSmallOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const SmallFrames& fr,
                       double tol, double m, Integrator& integ, SideSums& sideA, SideSums& sideB);
 bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
@@ -689,6 +691,7 @@ Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
       (B.isBox && smallBoxOneSided(A, B, X_AB, fr, tol, pad, integ, sideA, sideB))) {
     return finishOverlap(A, B, query, integ, sideA, sideB);
   }
+  if (A.isBox || B.isBox) gBoxSmallBothSides.fetch_add(1, std::memory_order_relaxed);
   const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
                                         fr.nearB, fr.pB, InsideA{tol}, fr, integ, sideA, true);
   if (keptA == 0 && fr.facesA != 0) return out;
@@ -812,6 +815,15 @@ bool capsPoint(Vec3 lo, Vec3 hi, uint32_t insideQ, const Vec3& hQ, double m, Vec
   return true;
 }
 
+// Bit i when vertex i of a box (numbered as in makeBox) lies inside the other body: its
+// outside mask against that body's planes is empty.
+template <class Mask>
+uint32_t boxVerticesInside(const Mask* out) {
+  uint32_t inside = 0;
+  for (int i = 0; i < 8; ++i) inside |= uint32_t{out[i] == 0} << i;
+  return inside;
+}
+
 // The caps' area: |S_i| on the face of each capped axis.
 double capArea(const Vec3& S, const bool* capped) {
   double a = 0.0;
@@ -844,8 +856,7 @@ bool boxCapsThroughOnePoint(const BoxPolygons& polys, const uint32_t* outA, cons
       hi = hi.cwiseMax(polys.v[i][j]);
     }
   }
-  uint32_t insideA = 0;
-  for (int i = 0; i < 8; ++i) insideA |= uint32_t{outA[i] == 0} << i;
+  const uint32_t insideA = boxVerticesInside(outA);
   Vec3 c;
   bool capped[3];
   if (!capsPoint(lo, hi, insideA, hA, m, c, capped)) return false;
@@ -857,10 +868,6 @@ bool boxCapsThroughOnePoint(const BoxPolygons& polys, const uint32_t* outA, cons
   sideA.area = capArea(sideB.S, capped);
   return true;
 }
-
-// Box-and-small-body calls that took the non-box side from closure
-// (internal::boxSmallOneSidedCount).
-std::atomic<long> gBoxSmallOneSided{0};
 
 // A box Q and a small body P, in Q's frame. P's faces whose planes Q crosses, clipped by the
 // box planes their vertices lie outside of (each a subtraction), are P's side of ∂O exactly.
@@ -924,8 +931,7 @@ bool smallSideInBox(const ConvexPolyhedron& P, uint64_t faces, const Vec3* v, co
 // A a box: B's faces in A's frame (smallSeparatedOrFill's vB, outB, pB).
 bool boxSmallOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const SmallFrames& fr,
                       double tol, double m, Integrator& integ, SideSums& sideA, SideSums& sideB) {
-  uint32_t insideA = 0;
-  for (int i = 0; i < 8; ++i) insideA |= uint32_t{fr.outA[i] == 0} << i;
+  const uint32_t insideA = boxVerticesInside(fr.outA);
   SmallBoxSide side;
   Vec3 c;
   bool capped[3];
@@ -942,7 +948,6 @@ bool boxSmallOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
   sideA.S = -sideB.S;
   sideA.M = -sideB.M;
   sideA.area = capArea(sideB.S, capped);
-  gBoxSmallOneSided.fetch_add(1, std::memory_order_relaxed);
   return true;
 }
 
@@ -961,8 +966,7 @@ bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
     vA[i] = Rt * A.vertices[i] + p_BAo;
     out[i] = boxOutsideMask(vA[i], hB, InsideA{tol});
   }
-  uint32_t insideB = 0;
-  for (int j = 0; j < 8; ++j) insideB |= uint32_t{fr.outB[j] == 0} << j;
+  const uint32_t insideB = boxVerticesInside(fr.outB);
   SmallBoxSide side;
   Vec3 c;
   bool capped[3];
@@ -988,7 +992,6 @@ bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
   sideB.S = -sideA.S;
   sideB.M = -sideA.M;
   sideB.area = capArea(sideA_B.S, capped);
-  gBoxSmallOneSided.fetch_add(1, std::memory_order_relaxed);
   return true;
 }
 
@@ -1070,8 +1073,8 @@ long internal::volumeBoundApartCount() {
   return gVolumeBoundApart.load(std::memory_order_relaxed);
 }
 
-long internal::boxSmallOneSidedCount() {
-  return gBoxSmallOneSided.load(std::memory_order_relaxed);
+long internal::boxSmallBothSidesCount() {
+  return gBoxSmallBothSides.load(std::memory_order_relaxed);
 }
 
 long internal::boxBothSidesCount() {

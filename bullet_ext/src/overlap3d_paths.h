@@ -20,8 +20,9 @@ long volumeBoundApartCount();
 // planes of one of A's axes (boxCapsThroughOnePoint failed), since the program started.
 long boxBothSidesCount();
 
-// How many calls of a box with a small body (in either order) took the box's side from
-// closure (the other body's faces clipped by the box planes alone), since the program started.
-long boxSmallOneSidedCount();
+// How many calls of a box with a small body (in either order) with the volume clipped the
+// box's side too, because O came near both box planes of one axis (the box's side from
+// closure failed), since the program started.
+long boxSmallBothSidesCount();
 
 }  // namespace bullet_ext::internal
