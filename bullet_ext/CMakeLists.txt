@@ -17,6 +17,7 @@ add_library(bullet_ext
   src/contact_dynamics.cpp
   src/volume_algorithm.cpp
   src/compound_algorithm.cpp
+  src/padded_broadphase.cpp
   src/world.cpp
   src/penetration.cpp
 )

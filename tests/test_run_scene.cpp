@@ -754,20 +754,14 @@ TEST(RunSceneContact, TessellationToleranceIsHonouredAndChecked) {
       2 * h *
       (R * R * std::acos((R - delta) / R) - (R - delta) * std::sqrt(2 * R * delta - delta * delta));
   const double exact = 0.5 * kn * V * V;
-  // The coarse polygon's vertices reach beyond the broadphase's padding, which the world
-  // reports (docs/tessellation.md, "The broadphase").
-  auto energy = [&](const json* tolerance, const std::string& warning = "") {
+  auto energy = [&](const json* tolerance) {
     const SceneRun r = runDoc(scene(tolerance));
     EXPECT_EQ(r.status, 0) << r.err;
-    if (warning.empty())
-      EXPECT_EQ(warningsOf(r.summary), "");
-    else
-      EXPECT_NE(warningsOf(r.summary).find(warning), std::string::npos) << warningsOf(r.summary);
+    EXPECT_EQ(warningsOf(r.summary), "");
     return num(r.summary["energy_initial"]);
   };
   const json fine = 1e-3, coarse = 0.2, automatic = 0.0;
-  const double eFine = energy(&fine),
-               eCoarse = energy(&coarse, "polyhedron reaches 0.0253");
+  const double eFine = energy(&fine), eCoarse = energy(&coarse);
   EXPECT_NEAR(eFine, exact, 0.02 * exact);
   EXPECT_GT(std::abs(eCoarse - exact), 0.1 * exact) << eCoarse << " vs " << exact;
   // Absent is 0 (automatic).

@@ -773,50 +773,81 @@ TEST(Compound, UnhandledChildKeepsBulletsContacts) {
   }
 }
 
-// Bullet's broadphase pads each AABB by gContactBreakingThreshold and frees a pair's algorithm
-// once the padded AABBs part. A coarse tessellation of a large cylinder (radius 2, tolerance
-// 5 %: its polygon's vertices up to 0.11 beyond the circle) reaches farther than that: the
-// pair ends while the polyhedra overlap, and the world says so. Raising the threshold mends
-// it; a fine tessellation (0.5 %) needs no warning.
-TEST(Warnings, PolyhedronReachingBeyondTheBroadphasePaddingIsReported) {
-  const btScalar threshold = gContactBreakingThreshold;
+// Bullet's broadphase pads each AABB by gContactBreakingThreshold (0.02) and frees a pair's
+// algorithm once the padded AABBs part. A coarse tessellation of a large cylinder (radius 2,
+// tolerance 5 %: its polygon's vertices up to 0.11 beyond the circle) reaches farther than
+// that, and the installed world's broadphase pads the cylinder's AABB by the difference
+// (padded_broadphase.h). Regression: without it the pair began and ended while the polyhedra
+// overlapped, and the energy errors were 2.9e-4 (the cylinder) and 2.8 (the ball, which
+// arrived deep in the polyhedron). Cases: the cylinder bouncing on a
+// floor; a ball bouncing on a static cylinder whose AABB Bullet sets once, unpadded
+// (setForceUpdateAllAabbs(false)), the cylinder added before install and after it. Once the
+// handle is gone, Bullet's own AABBs are back.
+TEST(Broadphase, PolyhedraReachingBeyondBulletsPaddingKeepTheirPairs) {
+  const btScalar t = gContactBreakingThreshold;
+  const btQuaternion onSide(btVector3(0, 1, 0), SIMD_HALF_PI);
+  // How far a body's proxy AABB reaches beyond its shape's, at the least.
+  auto padding = [](const btCollisionObject* o) {
+    btVector3 lo, hi;
+    o->getCollisionShape()->getAabb(o->getWorldTransform(), lo, hi);
+    const btBroadphaseProxy* p = o->getBroadphaseHandle();
+    const btVector3 below = lo - p->m_aabbMin, above = p->m_aabbMax - hi;
+    return std::min({below.x(), below.y(), below.z(), above.x(), above.y(), above.z()});
+  };
+  enum class Case { CylinderFalls, BallFallsOnStaticCylinder, StaticCylinderAddedAfterInstall };
   struct Run {
     double energyError;
     std::vector<std::string> warnings;
   };
-  auto run = [](double tolerance) {
+  auto run = [&](Case k, double tolerance) {
     BulletWorld W;
-    btRigidBody* a = W.add(new btCylinderShapeZ(btVector3(2, 2, 1)), 1.0,
-                           pose(btVector3(0.01, -0.02, 2.2), btQuaternion(btVector3(0, 1, 0), SIMD_HALF_PI)),
-                           btVector3(0, 0, -0.3));
-    a->setActivationState(DISABLE_DEACTIVATION);
-    W.add(new btBoxShape(btVector3(5, 5, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
-    WorldContactDef def = elasticDef(powerPotential(3e2, 2.0));
+    const bool cylinderFalls = k == Case::CylinderFalls;
+    if (!cylinderFalls) W.world().setForceUpdateAllAabbs(false);
+    auto cylinder = [&] {
+      return W.add(new btCylinderShapeZ(btVector3(2, 2, 1)), cylinderFalls ? 1.0 : 0.0,
+                   pose(btVector3(0.01, -0.02, cylinderFalls ? 2.2 : 0.0), onSide),
+                   btVector3(0, 0, cylinderFalls ? -0.3 : 0.0));
+    };
+    btRigidBody* c = k == Case::StaticCylinderAddedAfterInstall ? nullptr : cylinder();
+    btRigidBody* mover = c;
+    if (cylinderFalls)
+      W.add(new btBoxShape(btVector3(5, 5, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
+    else
+      mover = W.add(new btSphereShape(0.2), 1.0, pose(btVector3(0.01, 0.0, 2.4)),
+                    btVector3(0, 0, -0.3));
+    WorldContactDef def = elasticDef(powerPotential(cylinderFalls ? 3e2 : 3e5, 2.0));
     def.tessellationTolerance = tolerance;
     auto cw = install(W.world(), def);
+    if (!c) c = cylinder();
+    mover->setActivationState(DISABLE_DEACTIVATION);
     double E0 = -1;
+    int steps = 0;
     for (int i = 0; i < 16000; ++i) {
       W.world().stepSimulation(1e-4, 0, 1e-4);
       if (E0 < 0) E0 = cw->ledger().total();
+      steps += cw->ledger().contacts > 0;
     }
+    EXPECT_GT(steps, 100);
     EXPECT_EQ(cw->ledger().contacts, 0);
-    EXPECT_GT(a->getLinearVelocity().z(), 0.2) << "bounced";
-    return Run{std::abs(cw->ledger().total() - E0) / E0, cw->warnings()};
+    EXPECT_GT(mover->getLinearVelocity().z(), 0.2) << "bounced";
+    // The polyhedron reaches 0.108 at 5 %: Bullet's 0.02 and at least 0.08 more.
+    if (tolerance > 0.01) {
+      EXPECT_GT(padding(c), t + 0.08);
+    }
+    const Run r{std::abs(cw->ledger().total() - E0) / E0, cw->warnings()};
+    cw.reset();
+    EXPECT_NEAR(padding(c), t, 1e-12) << "Bullet's own padding once uninstalled";
+    return r;
   };
-  const Run fine = run(0.005);
-  EXPECT_TRUE(fine.warnings.empty());
-  EXPECT_LT(fine.energyError, 1e-9);
-  const Run coarse = run(0.05);
-  ASSERT_EQ(coarse.warnings.size(), 1u);
-  EXPECT_NE(coarse.warnings[0].find("a CylinderZ's polyhedron reaches 0.1"), std::string::npos)
-      << coarse.warnings[0];
-  EXPECT_NE(coarse.warnings[0].find("gContactBreakingThreshold (0.02)"), std::string::npos);
-  EXPECT_GT(coarse.energyError, 1e-5);
-  gContactBreakingThreshold = 0.2;
-  const Run padded = run(0.05);
-  gContactBreakingThreshold = threshold;
-  EXPECT_TRUE(padded.warnings.empty());
-  EXPECT_LT(padded.energyError, 1e-9);
+  for (const Case k : {Case::CylinderFalls, Case::BallFallsOnStaticCylinder,
+                       Case::StaticCylinderAddedAfterInstall}) {
+    for (const double tolerance : {0.005, 0.05}) {
+      SCOPED_TRACE(::testing::Message() << "case " << int(k) << ", tolerance " << tolerance);
+      const Run r = run(k, tolerance);
+      EXPECT_TRUE(r.warnings.empty()) << r.warnings.front();
+      EXPECT_LT(r.energyError, 1e-9);
+    }
+  }
 }
 
 // Planar bodies (2D model): a square dropped on a static square bounces elastically and

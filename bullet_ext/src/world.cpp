@@ -27,6 +27,7 @@
 
 #include "compound_algorithm.h"
 #include "number_text.h"
+#include "padded_broadphase.h"
 #include "volume_algorithm.h"
 #include "world_impl.h"
 
@@ -384,11 +385,8 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
     return nullptr;
   try {
     ShapeEntry& e = m_shapes[s] = buildShape(s, m_def.tessellationTolerance);
-    // Bullet's broadphase pads each body's AABB by gContactBreakingThreshold, and frees a
-    // pair's algorithm once the padded AABBs part: a polyhedron reaching farther than that
-    // can lose its pair while it still overlaps.
-    const double reach = entryReach(e);
-    if (reach > gContactBreakingThreshold) warnReach(*s, reach);
+    // A polyhedron reaching beyond the broadphase's own padding (padded_broadphase.h).
+    if (entryReach(e) + gapShare(e) > gContactBreakingThreshold) m_reachGrew = true;
     return &e;
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
@@ -409,14 +407,21 @@ double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
   if (!handled(s->getShapeType())) return 0.0;
   const ShapeEntry* e = shape(s);
   if (!e) return 0.0;
+  return entryReach(*e) + gapShare(*e);
+}
+
+double ContactWorldImpl::gapShare(const ShapeEntry& e) const {
   // With refined patches a pair must also exist from when its polyhedra come within the
   // refinement gap (patchShapes), or it would arrive overlapping and keep the coarse ones.
   // Each side pads by its own share: refinementGap · size, or 4 · tolerance.
-  double share = 0.0;
-  if (m_def.refinePatches && e->refinable) {
-    share = m_def.refinementGap > 0 ? m_def.refinementGap * e->polyhedron.size : 4.0 * e->tolerance;
-  }
-  return entryReach(*e) + share;
+  if (!m_def.refinePatches || !e.refinable) return 0.0;
+  return m_def.refinementGap > 0 ? m_def.refinementGap * e.polyhedron.size : 4.0 * e.tolerance;
+}
+
+void ContactWorldImpl::refreshAabbs() {
+  const btCollisionObjectArray& objs = m_world.getCollisionObjectArray();
+  for (int i = 0; i < objs.size(); ++i)
+    if (objs[i]->getBroadphaseHandle()) m_world.updateSingleAabb(objs[i]);
 }
 
 double ContactWorldImpl::entryReach(const ShapeEntry& e) const {
@@ -437,15 +442,7 @@ void ContactWorldImpl::notePatchReach(const btCollisionShape& shape, double reac
   if (!(reach > r)) return;
   r = reach;
   ++m_reachGeneration;
-  if (reach > gContactBreakingThreshold) warnReach(shape, reach);
-}
-
-void ContactWorldImpl::warnReach(const btCollisionShape& s, double reach) {
-  warn(std::string("a ") + s.getName() + "'s polyhedron reaches " + num(reach) +
-       " beyond its AABB, more than gContactBreakingThreshold (" + num(gContactBreakingThreshold) +
-       ") by which Bullet's broadphase pads each AABB: a pair whose reaches add up to more than "
-       "twice that ends while its polyhedra overlap, and energy jumps; lower "
-       "def.tessellationTolerance (or def.patchDepth) or raise gContactBreakingThreshold");
+  m_reachGrew = true;
 }
 
 bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObject* b) const {
@@ -1283,6 +1280,11 @@ void ContactWorldImpl::computeAndApply() {
   m_ledger.containedPairs = 0;
   m_ledger.refinedPairs = 0;
   m_reports.clear();
+  // Bodies whose AABBs Bullet leaves alone get the padding of a reach that grew.
+  if (m_reachGrew) {
+    m_reachGrew = false;
+    if (!m_world.getForceUpdateAllAabbs()) refreshAabbs();
+  }
   m_accum.clear();
   m_taken.clear();
   // The overlaps first, in parallel when there are enough of them; then, in record order,
@@ -1452,6 +1454,11 @@ class InstalledWorld : public ContactWorldImpl {
     ownsSolver(world) = false;
     m_stage = std::make_unique<ForceStage>(this, world.getConstraintSolver());
     world.setConstraintSolver(m_stage.get());
+    // The broadphase around the world's, padding the AABBs of polyhedra that reach beyond
+    // them; the bodies already there get it now.
+    m_broadphase = std::make_unique<PaddedBroadphase>(world.getBroadphase(), this);
+    world.setBroadphase(m_broadphase.get());
+    refreshAabbs();
   }
 
   ~InstalledWorld() override {
@@ -1478,6 +1485,8 @@ class InstalledWorld : public ContactWorldImpl {
     dropPairAlgorithms(m_w);
     m_w.setConstraintSolver(m_stage->inner());
     ownsSolver(m_w) = m_owned;
+    m_w.setBroadphase(m_broadphase->inner());
+    refreshAabbs();
   }
 
  private:
@@ -1495,6 +1504,7 @@ class InstalledWorld : public ContactWorldImpl {
   std::unique_ptr<VolumeContactAlgorithm::CreateFunc> m_straight, m_swapped;
   std::unique_ptr<CompoundVolumeAlgorithm::CreateFunc> m_compound, m_compoundSwapped;
   std::unique_ptr<ForceStage> m_stage;
+  std::unique_ptr<PaddedBroadphase> m_broadphase;
   bool m_owned = false;
 };
 }  // namespace

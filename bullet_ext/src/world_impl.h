@@ -183,9 +183,12 @@ class ContactWorldImpl : public ContactWorld {
   // refinement gap; for a compound, its largest child's.
   double aabbReach(const btCollisionShape* s);
   double entryReach(const ShapeEntry& e) const;
+  double gapShare(const ShapeEntry& e) const;
   // Raised whenever a refined patch reaches farther than any before it for its shape, so that
   // a cached reach can tell it is stale.
   long reachGeneration() const { return m_reachGeneration; }
+  // Give every body's AABB to the broadphase again (PaddedBroadphase pads it by its reach).
+  void refreshAabbs();
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
@@ -219,7 +222,6 @@ class ContactWorldImpl : public ContactWorld {
 
  private:
   void notePatchReach(const btCollisionShape& shape, double reach);
-  void warnReach(const btCollisionShape& shape, double reach);
   void resolveMaterial(const PairRecord& r);
   void conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const;
   void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
@@ -244,6 +246,9 @@ class ContactWorldImpl : public ContactWorld {
   // The farthest any refined patch of a shape has reached beyond its AABB (aabbReach).
   std::unordered_map<const btCollisionShape*, double> m_patchReach;
   long m_reachGeneration = 0;
+  // A reach above gContactBreakingThreshold appeared since the last refreshAabbs: bodies whose
+  // AABBs Bullet does not update every step (setForceUpdateAllAabbs(false)) need it.
+  bool m_reachGrew = false;
   std::unordered_map<const btCollisionObject*, Material> m_materials;
   std::unordered_map<const btCollisionObject*, bool> m_flags;
   std::unordered_map<const btCollisionObject*, BodyModel> m_models;

@@ -20,9 +20,17 @@
 //      positions, applies the forces in prepareSolve (so they enter this step's velocity
 //      update, symplectic Euler) and restores the bodies' force accumulators in allSolved
 //      (so nothing accumulates over substeps);
-//   3. drops the algorithms of existing broadphase pairs so they are recreated.
-// Destroying the returned handle uninstalls: default algorithms and the original solver
-// come back. The handle must not outlive the world.
+//   3. wraps the world's broadphase, so that world.getBroadphase() is a wrapper while
+//      installed: everything is the original broadphase's (proxies, pair cache, queries),
+//      except that a body whose polyhedra reach beyond its shape's AABB (a tessellation's
+//      tolerance, a refined patch's, the refinement gap) by more than
+//      gContactBreakingThreshold gets its AABB padded by the difference, so that no pair
+//      is made late or freed while its polyhedra overlap (proxies made on that broadphase
+//      directly must carry their btCollisionObject as user pointer, as the world's do);
+//   4. drops the algorithms of existing broadphase pairs so they are recreated.
+// Destroying the returned handle uninstalls: default algorithms, the original solver and
+// the original broadphase come back, with Bullet's own AABBs. The handle must not outlive
+// the world.
 //
 // Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
 // the hull of its scaled points, its margin does not count; a sphere is exact; cylinders,
