@@ -1,5 +1,6 @@
 // A 1000-box pile settling in a bin, one world step per iteration, for each method at equal
-// dt, plus Bullet at the step size it is usually run with. Counters: the force stage's share of
+// dt, plus Bullet at the step size it is usually run with; 64 compounds in a bin, volume and
+// Bullet. Counters: the force stage's share of
 // the step (it runs every overlap kernel), contacts, and the critical time step the volume
 // model reports.
 #include <bullet_ext/world.h>
@@ -110,6 +111,95 @@ BENCHMARK(BM_Pile1000_volume)->Name("BM_Pile1000/volume")->Unit(benchmark::kMill
 BENCHMARK(BM_Pile1000_penetration)->Name("BM_Pile1000/penetration")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pile1000_bullet)->Name("BM_Pile1000/bullet")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pile1000_bullet_dt240)->Name("BM_Pile1000/bullet_dt240")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// 64 compounds in the same bin, each an L of three boxes (half side 0.05) with a cylinder
+// child (radius 0.05, half length 0.05, tessellated) on its short leg, dropped in a 4 × 4 × 4
+// grid so that they settle onto the floor and onto each other: compound pairs, compounds
+// against the floor and the walls. One step per iteration after 0.05 s of settling.
+struct CompoundPile {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
+  btBoxShape cube{btVector3(0.05, 0.05, 0.05)};
+  btCylinderShapeZ drum{btVector3(0.05, 0.05, 0.05)};
+  btCompoundShape piece;
+  btStaticPlaneShape floor{btVector3(0, 0, 1), 0.0};
+  btBoxShape wallX{btVector3(0.1, 0.6, 1.0)};
+  btBoxShape wallY{btVector3(0.6, 0.1, 1.0)};
+  std::vector<std::unique_ptr<btDefaultMotionState>> states;
+  std::vector<std::unique_ptr<btRigidBody>> bodies;
+  std::unique_ptr<ContactWorld> contact;
+
+  btRigidBody* add(btCollisionShape* s, double mass, const btTransform& X) {
+    btVector3 inertia(0, 0, 0);
+    if (mass > 0) s->calculateLocalInertia(mass, inertia);
+    states.push_back(std::make_unique<btDefaultMotionState>(X));
+    bodies.push_back(std::make_unique<btRigidBody>(
+        btRigidBody::btRigidBodyConstructionInfo(mass, states.back().get(), s, inertia)));
+    world.addRigidBody(bodies.back().get());
+    return bodies.back().get();
+  }
+
+  CompoundPile(ContactMethod* method, double dt) {
+    world.setGravity(btVector3(0, 0, -9.81));
+    const btQuaternion I = btQuaternion::getIdentity();
+    piece.addChildShape(btTransform(I, btVector3(-0.05, -0.05, 0)), &cube);
+    piece.addChildShape(btTransform(I, btVector3(0.05, -0.05, 0)), &cube);
+    piece.addChildShape(btTransform(I, btVector3(-0.05, 0.05, 0)), &cube);
+    piece.addChildShape(btTransform(I, btVector3(-0.05, 0.15, 0)), &drum);
+    add(&floor, 0, btTransform(I, btVector3(0, 0, 0)));
+    const double half = 0.5;  // inner half width of the bin
+    add(&wallX, 0, btTransform(I, btVector3(-half - 0.1, 0, 1.0)));
+    add(&wallX, 0, btTransform(I, btVector3(half + 0.1, 0, 1.0)));
+    add(&wallY, 0, btTransform(I, btVector3(0, -half - 0.1, 1.0)));
+    add(&wallY, 0, btTransform(I, btVector3(0, half + 0.1, 1.0)));
+    std::mt19937 rng(2);
+    std::uniform_real_distribution<double> angle(0, 2 * M_PI);
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        for (int k = 0; k < 4; ++k)
+          add(&piece, 1.0,
+              btTransform(btQuaternion(btVector3(0, 0, 1), angle(rng)),
+                          btVector3(-0.36 + 0.24 * i, -0.36 + 0.24 * j, 0.06 + 0.12 * k)));
+    for (auto& b : bodies) b->setFriction(0.5), b->setRestitution(0.3);
+    if (method) {
+      WorldContactDef def = defaultWorldContactDef();
+      def.method = *method;
+      def.potential = powerPotential(6.1e9, 2.0);
+      def.restitution = 0.3;
+      def.friction = 0.5;
+      contact = install(world, def);
+    }
+    for (int i = 0; i < static_cast<int>(0.05 / dt); ++i) world.stepSimulation(dt, 0, dt);
+  }
+};
+
+void runCompounds(benchmark::State& state, ContactMethod* method, double dt) {
+  CompoundPile pile(method, dt);
+  double stage = 0;
+  long contacts = 0, steps = 0;
+  for (auto _ : state) {
+    pile.world.stepSimulation(dt, 0, dt);
+    if (pile.contact) {
+      stage += pile.contact->ledger().stageSeconds;
+      contacts += pile.contact->ledger().contacts;
+    } else {
+      contacts += pile.dispatcher.getNumManifolds();
+    }
+    ++steps;
+  }
+  state.counters["dt"] = dt;
+  state.counters["contacts"] = static_cast<double>(contacts) / static_cast<double>(steps);
+  if (pile.contact) state.counters["stage_seconds_per_step"] = stage / static_cast<double>(steps);
+}
+
+void BM_Compounds64_volume(benchmark::State& s) { runCompounds(s, &kVolume, 1e-4); }
+void BM_Compounds64_bullet(benchmark::State& s) { runCompounds(s, nullptr, 1e-4); }
+
+BENCHMARK(BM_Compounds64_volume)->Name("BM_Compounds64/volume")->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Compounds64_bullet)->Name("BM_Compounds64/bullet")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 // --dt_sweep: each method for 1 s of simulated time at several steps; a pile is stable at a dt
 // when no box leaves the bin and the kinetic energy at the end is below 1 J (1000 boxes of
