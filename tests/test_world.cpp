@@ -779,10 +779,14 @@ TEST(Compound, UnhandledChildKeepsBulletsContacts) {
 // that, and the installed world's broadphase pads the cylinder's AABB by the difference
 // (padded_broadphase.h). Regression: without it the pair began and ended while the polyhedra
 // overlapped, and the energy errors were 2.9e-4 (the cylinder) and 2.8 (the ball, which
-// arrived deep in the polyhedron). Cases: the cylinder bouncing on a
-// floor; a ball bouncing on a static cylinder whose AABB Bullet sets once, unpadded
-// (setForceUpdateAllAabbs(false)), the cylinder added before install and after it. Once the
-// handle is gone, Bullet's own AABBs are back.
+// arrived deep in the polyhedron). Cases, each padded by a different path:
+//   the cylinder bouncing on a floor (every step's AABB update);
+//   a ball bouncing on a static cylinder whose AABB Bullet sets once (setForceUpdateAllAabbs
+//   false), the cylinder added before install (install's refresh), after it (its proxy, and
+//   the refresh after its shape is built), after a step with a shape already built (its
+//   proxy alone), and flagged for volume contact only after install (the refresh after a
+//   flag).
+// Once the handle is gone, Bullet's own AABBs are back.
 TEST(Broadphase, PolyhedraReachingBeyondBulletsPaddingKeepTheirPairs) {
   const btScalar t = gContactBreakingThreshold;
   const btQuaternion onSide(btVector3(0, 1, 0), SIMD_HALF_PI);
@@ -794,31 +798,52 @@ TEST(Broadphase, PolyhedraReachingBeyondBulletsPaddingKeepTheirPairs) {
     const btVector3 below = lo - p->m_aabbMin, above = p->m_aabbMax - hi;
     return std::min({below.x(), below.y(), below.z(), above.x(), above.y(), above.z()});
   };
-  enum class Case { CylinderFalls, BallFallsOnStaticCylinder, StaticCylinderAddedAfterInstall };
+  enum class Case { CylinderFalls, BeforeInstall, AfterInstall, SharedShapeAfterInstall, FlaggedAfterInstall };
   struct Run {
     double energyError;
     std::vector<std::string> warnings;
   };
   auto run = [&](Case k, double tolerance) {
     BulletWorld W;
-    const bool cylinderFalls = k == Case::CylinderFalls;
-    if (!cylinderFalls) W.world().setForceUpdateAllAabbs(false);
-    auto cylinder = [&] {
-      return W.add(new btCylinderShapeZ(btVector3(2, 2, 1)), cylinderFalls ? 1.0 : 0.0,
-                   pose(btVector3(0.01, -0.02, cylinderFalls ? 2.2 : 0.0), onSide),
-                   btVector3(0, 0, cylinderFalls ? -0.3 : 0.0));
+    const bool falls = k == Case::CylinderFalls;
+    if (!falls) W.world().setForceUpdateAllAabbs(false);
+    auto* shape = new btCylinderShapeZ(btVector3(2, 2, 1));
+    auto cylinder = [&](btCollisionShape* s, const btVector3& at) {
+      return W.add(s, falls ? 1.0 : 0.0, pose(at, onSide), btVector3(0, 0, falls ? -0.3 : 0.0));
     };
-    btRigidBody* c = k == Case::StaticCylinderAddedAfterInstall ? nullptr : cylinder();
+    const btVector3 origin(0.01, -0.02, falls ? 2.2 : 0.0);
+    btRigidBody* c = nullptr;
+    std::unique_ptr<btRigidBody> shared;  // a second body of the first cylinder's shape
+    if (k == Case::SharedShapeAfterInstall) {
+      cylinder(shape, btVector3(8, 0, 0));  // far away: only its shape is used
+    } else if (k != Case::AfterInstall) {
+      c = cylinder(shape, origin);
+    }
     btRigidBody* mover = c;
-    if (cylinderFalls)
+    if (falls)
       W.add(new btBoxShape(btVector3(5, 5, 0.1)), 0.0, pose(btVector3(0, 0, -0.1)));
     else
       mover = W.add(new btSphereShape(0.2), 1.0, pose(btVector3(0.01, 0.0, 2.4)),
                     btVector3(0, 0, -0.3));
-    WorldContactDef def = elasticDef(powerPotential(cylinderFalls ? 3e2 : 3e5, 2.0));
+    WorldContactDef def = elasticDef(powerPotential(falls ? 3e2 : 3e5, 2.0));
     def.tessellationTolerance = tolerance;
+    if (k == Case::FlaggedAfterInstall) def.selection = PairSelection::Flagged;
     auto cw = install(W.world(), def);
-    if (!c) c = cylinder();
+    if (k == Case::AfterInstall) c = cylinder(shape, origin);
+    if (k == Case::SharedShapeAfterInstall) {
+      // After a step, so that install's refresh is spent: the new proxy is on its own.
+      W.world().stepSimulation(1e-4, 0, 1e-4);
+      btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, shape);
+      info.m_startWorldTransform = pose(origin, onSide);
+      shared = std::make_unique<btRigidBody>(info);
+      W.world().addRigidBody(shared.get());
+      c = shared.get();
+    }
+    if (k == Case::FlaggedAfterInstall) {
+      EXPECT_NEAR(padding(c), t, 1e-12) << "not flagged: Bullet's padding";
+      cw->setVolumeContact(c, true);
+      cw->setVolumeContact(mover, true);
+    }
     mover->setActivationState(DISABLE_DEACTIVATION);
     double E0 = -1;
     int steps = 0;
@@ -837,10 +862,11 @@ TEST(Broadphase, PolyhedraReachingBeyondBulletsPaddingKeepTheirPairs) {
     const Run r{std::abs(cw->ledger().total() - E0) / E0, cw->warnings()};
     cw.reset();
     EXPECT_NEAR(padding(c), t, 1e-12) << "Bullet's own padding once uninstalled";
+    if (shared) W.world().removeRigidBody(shared.get());
     return r;
   };
-  for (const Case k : {Case::CylinderFalls, Case::BallFallsOnStaticCylinder,
-                       Case::StaticCylinderAddedAfterInstall}) {
+  for (const Case k : {Case::CylinderFalls, Case::BeforeInstall, Case::AfterInstall,
+                       Case::SharedShapeAfterInstall, Case::FlaggedAfterInstall}) {
     for (const double tolerance : {0.005, 0.05}) {
       SCOPED_TRACE(::testing::Message() << "case " << int(k) << ", tolerance " << tolerance);
       const Run r = run(k, tolerance);
@@ -848,6 +874,23 @@ TEST(Broadphase, PolyhedraReachingBeyondBulletsPaddingKeepTheirPairs) {
       EXPECT_LT(r.energyError, 1e-9);
     }
   }
+}
+
+// One installation per world: a second is refused, and the first keeps working.
+TEST(Install, ASecondInstallIsRefused) {
+  BulletWorld W;
+  W.addBox(btVector3(0.1, 0.1, 0.1), 1.0, pose(btVector3(0, 0, 0.5)));
+  auto cw = install(W.world(), elasticDef());
+  try {
+    auto again = install(W.world(), elasticDef());
+    ADD_FAILURE() << "a second install was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("already has volume contact installed"),
+              std::string::npos)
+        << e.what();
+  }
+  W.world().stepSimulation(1e-4, 0, 1e-4);
+  EXPECT_EQ(cw->ledger().step, 1);
 }
 
 // Planar bodies (2D model): a square dropped on a static square bounces elastically and

@@ -10,8 +10,7 @@ namespace bullet_ext {
 
 btScalar PaddedBroadphase::reach(const void* userPtr) const {
   const auto* body = static_cast<const btCollisionObject*>(userPtr);
-  if (!body || !body->getCollisionShape()) return 0;
-  return btScalar(m_world->aabbReach(body->getCollisionShape()));
+  return body ? btScalar(m_world->broadphaseReach(body)) : btScalar(0);
 }
 
 btBroadphaseProxy* PaddedBroadphase::createProxy(const btVector3& aabbMin, const btVector3& aabbMax,

@@ -5,7 +5,8 @@
 // gContactBreakingThreshold, and the broadphase frees a pair's algorithm once those AABBs part.
 // A tessellated shape's polyhedron reaches beyond getAabb by up to its tolerance
 // (ContactWorldImpl::aabbReach; with refined patches, also by its share of the refinement
-// gap), so with a reach above the threshold a pair would begin after its polyhedra overlap and
+// gap; ContactWorldImpl::broadphaseReach gives 0 for a body that never takes the volume or
+// penetration model, so that its AABB and the islands it joins stay Bullet's), so with a reach above the threshold a pair would begin after its polyhedra overlap and
 // end before they part, and φ would jump at both ends. So every AABB that updateSingleAabb
 // gives this broadphase is padded by max(0, reach - gContactBreakingThreshold) of its body's
 // shape, and the AABB a new proxy gets (btCollisionWorld::addCollisionObject's, without the
@@ -17,7 +18,9 @@
 // is read at every call, so a change of gContactBreakingThreshold or of a shape's reach (a
 // rebuilt shape, a refined patch that reaches farther) takes effect at the body's next AABB
 // update; Bullet updates every body's AABB each step unless setForceUpdateAllAabbs(false),
-// in which case ContactWorldImpl::refreshAabbs updates the others when a reach grows.
+// in which case ContactWorldImpl::refreshAabbs updates the others when a reach grows or a
+// body's model or flag changes. Padded AABBs also join nearby bodies into one island (Bullet
+// unites the bodies of every broadphase pair), so they sleep and wake together.
 #pragma once
 
 #include <BulletCollision/BroadphaseCollision/btBroadphaseInterface.h>

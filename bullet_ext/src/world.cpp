@@ -384,10 +384,7 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   if (auto bad = m_badShapes.find(s); bad != m_badShapes.end() && bad->second == key)
     return nullptr;
   try {
-    ShapeEntry& e = m_shapes[s] = buildShape(s, m_def.tessellationTolerance);
-    // A polyhedron reaching beyond the broadphase's own padding (padded_broadphase.h).
-    if (entryReach(e) + gapShare(e) > gContactBreakingThreshold) m_reachGrew = true;
-    return &e;
+    return &store(s, buildShape(s, m_def.tessellationTolerance));
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
     m_badShapes[s] = key;
@@ -396,7 +393,33 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   }
 }
 
+const ShapeEntry& ContactWorldImpl::store(const btCollisionShape* s, ShapeEntry e) {
+  ShapeEntry& stored = m_shapes[s] = std::move(e);
+  // A new polyhedron: cached reaches are stale, and one reaching beyond the broadphase's own
+  // padding needs the AABBs given again (padded_broadphase.h).
+  ++m_reachGeneration;
+  if (entryReach(stored) + gapShare(stored) > gContactBreakingThreshold) m_aabbsStale = true;
+  return stored;
+}
+
+void ContactWorldImpl::prebuild(const btCollisionShape* s) {
+  store(s, buildShape(s, m_def.tessellationTolerance));
+}
+
 double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
+  // Only tessellated shapes and simplified hulls reach beyond their AABBs (buildShape); the
+  // others are not built for the question.
+  switch (s->getShapeType()) {
+    case CONVEX_HULL_SHAPE_PROXYTYPE:
+    case CYLINDER_SHAPE_PROXYTYPE:
+    case CAPSULE_SHAPE_PROXYTYPE:
+    case CONE_SHAPE_PROXYTYPE:
+    case MULTI_SPHERE_SHAPE_PROXYTYPE:
+    case COMPOUND_SHAPE_PROXYTYPE:
+      break;
+    default:
+      return 0.0;
+  }
   if (s->getShapeType() == COMPOUND_SHAPE_PROXYTYPE) {
     const auto* c = static_cast<const btCompoundShape*>(s);
     double reach = 0.0;
@@ -404,10 +427,20 @@ double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
       reach = std::max(reach, aabbReach(c->getChildShape(i)));
     return reach;
   }
-  if (!handled(s->getShapeType())) return 0.0;
   const ShapeEntry* e = shape(s);
   if (!e) return 0.0;
   return entryReach(*e) + gapShare(*e);
+}
+
+double ContactWorldImpl::broadphaseReach(const btCollisionObject* body) {
+  // A body that never takes the volume or penetration model keeps Bullet's AABB: no contact
+  // response, Bullet's model asked for, or not flagged when pairs are selected by flags.
+  if (!body->hasContactResponse() || bodyModel(body) == BodyModel::Bullet) return 0.0;
+  if (m_def.selection == PairSelection::Flagged) {
+    auto f = m_flags.find(body);
+    if (f == m_flags.end() || !f->second) return 0.0;
+  }
+  return body->getCollisionShape() ? aabbReach(body->getCollisionShape()) : 0.0;
 }
 
 double ContactWorldImpl::gapShare(const ShapeEntry& e) const {
@@ -442,7 +475,7 @@ void ContactWorldImpl::notePatchReach(const btCollisionShape& shape, double reac
   if (!(reach > r)) return;
   r = reach;
   ++m_reachGeneration;
-  m_reachGrew = true;
+  m_aabbsStale = true;
 }
 
 bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObject* b) const {
@@ -799,6 +832,7 @@ void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material
 
 void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enabled) {
   m_flags[body] = enabled;
+  m_aabbsStale = true;  // its broadphase padding (broadphaseReach)
   // Existing pairs of this body get their algorithm again from the create functions.
   btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
   if (proxy) {
@@ -814,6 +848,7 @@ void ContactWorldImpl::setBodyModel(const btCollisionObject* body, BodyModel mod
     m_models[body] = model;
   }
   ++m_materialVersion;
+  m_aabbsStale = true;  // its broadphase padding (broadphaseReach)
   // Existing pairs of this body get their algorithm again from the create functions.
   btBroadphaseProxy* proxy = const_cast<btCollisionObject*>(body)->getBroadphaseHandle();
   if (proxy) {
@@ -1280,9 +1315,9 @@ void ContactWorldImpl::computeAndApply() {
   m_ledger.containedPairs = 0;
   m_ledger.refinedPairs = 0;
   m_reports.clear();
-  // Bodies whose AABBs Bullet leaves alone get the padding of a reach that grew.
-  if (m_reachGrew) {
-    m_reachGrew = false;
+  // Bodies whose AABBs Bullet leaves alone get the padding of a reach that changed.
+  if (m_aabbsStale) {
+    m_aabbsStale = false;
     if (!m_world.getForceUpdateAllAabbs()) refreshAabbs();
   }
   m_accum.clear();
@@ -1400,6 +1435,8 @@ class InstalledWorld : public ContactWorldImpl {
  public:
   InstalledWorld(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
       : ContactWorldImpl(world, def), m_w(world) {
+    if (dynamic_cast<ForceStage*>(world.getConstraintSolver()))
+      throw InvalidInput("install: this world already has volume contact installed");
     auto* dispatcher = dynamic_cast<btCollisionDispatcher*>(world.getDispatcher());
     if (!dispatcher)
       throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
@@ -1418,7 +1455,7 @@ class InstalledWorld : public ContactWorldImpl {
       forEachShape(objs[i]->getCollisionShape(), [&](const btCollisionShape* s) {
         if (handled(s->getShapeType())) {
           try {
-            buildShape(s, def.tessellationTolerance);
+            prebuild(s);
           } catch (const InvalidInput& e) {
             throw InvalidInput("install: collision object " + std::to_string(i) + ": " + e.what());
           }

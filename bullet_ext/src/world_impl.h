@@ -177,11 +177,15 @@ class ContactWorldImpl : public ContactWorld {
 
   // For the algorithms.
   const ShapeEntry* shape(const btCollisionShape* s);
+  void prebuild(const btCollisionShape* s);
   // How far a pair test must pad s->getAabb along each axis: how far the polyhedra that pairs
   // of s use can reach beyond it (entryReach: a tessellated shape's achieved tolerance, or a
   // refined patch's; 0 for exact shapes), plus, with refined patches, the shape's share of the
   // refinement gap; for a compound, its largest child's.
   double aabbReach(const btCollisionShape* s);
+  // The reach by which the broadphase pads body's AABB (padded_broadphase.h): its shape's
+  // aabbReach, or 0 for a body that never takes the volume or penetration model.
+  double broadphaseReach(const btCollisionObject* body);
   double entryReach(const ShapeEntry& e) const;
   double gapShare(const ShapeEntry& e) const;
   // Raised whenever a refined patch reaches farther than any before it for its shape, so that
@@ -222,6 +226,9 @@ class ContactWorldImpl : public ContactWorld {
 
  private:
   void notePatchReach(const btCollisionShape& shape, double reach);
+  // Cache a shape's entry (a new polyhedron); prebuild builds it and throws what buildShape
+  // throws (install's check).
+  const ShapeEntry& store(const btCollisionShape* s, ShapeEntry e);
   void resolveMaterial(const PairRecord& r);
   void conservativeContact(const PairRecord& r, Contact3& c, double& minVolume) const;
   void pairVolume(const PairRecord& r, const Contact3& c, double minVolume);
@@ -246,9 +253,10 @@ class ContactWorldImpl : public ContactWorld {
   // The farthest any refined patch of a shape has reached beyond its AABB (aabbReach).
   std::unordered_map<const btCollisionShape*, double> m_patchReach;
   long m_reachGeneration = 0;
-  // A reach above gContactBreakingThreshold appeared since the last refreshAabbs: bodies whose
-  // AABBs Bullet does not update every step (setForceUpdateAllAabbs(false)) need it.
-  bool m_reachGrew = false;
+  // A reach above gContactBreakingThreshold appeared, or a body's model or flag changed, since
+  // the last refreshAabbs: bodies whose AABBs Bullet does not update every step
+  // (setForceUpdateAllAabbs(false)) need them given again.
+  bool m_aabbsStale = false;
   std::unordered_map<const btCollisionObject*, Material> m_materials;
   std::unordered_map<const btCollisionObject*, bool> m_flags;
   std::unordered_map<const btCollisionObject*, BodyModel> m_models;

@@ -25,12 +25,14 @@
 //      except that a body whose polyhedra reach beyond its shape's AABB (a tessellation's
 //      tolerance, a refined patch's, the refinement gap) by more than
 //      gContactBreakingThreshold gets its AABB padded by the difference, so that no pair
-//      is made late or freed while its polyhedra overlap (proxies made on that broadphase
-//      directly must carry their btCollisionObject as user pointer, as the world's do);
+//      is made late or freed while its polyhedra overlap. Keep your own pointer to the
+//      broadphase you made: world.getBroadphase() is not a btDbvtBroadphase (or whatever
+//      you made) while installed, so do not cast it to one. Proxies made on it directly
+//      must carry their btCollisionObject as user pointer, as the world's do;
 //   4. drops the algorithms of existing broadphase pairs so they are recreated.
 // Destroying the returned handle uninstalls: default algorithms, the original solver and
 // the original broadphase come back, with Bullet's own AABBs. The handle must not outlive
-// the world.
+// the world, and a world takes one installation at a time (a second install throws).
 //
 // Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
 // the hull of its scaled points, its margin does not count; a sphere is exact; cylinders,
