@@ -747,13 +747,28 @@ TEST(Overlap3DSmall, RandomPairsThroughFirstTouchMatchTheReference) {
   }
 }
 
+// The overlap of A and B at X by the widest instruction-set path and by the portable one
+// (the reference; on a processor without AVX2 both runs take it) agree to the last bit.
+// Returns whether they overlap.
+bool expectSameOnEveryPath(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X,
+                           const std::string& tag) {
+  internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest);
+  const Overlap3 wide = computeOverlap3(A, B, X);
+  internal::setPlaneMaskPath(internal::PlaneMaskPath::Portable);
+  const Overlap3 portable = computeOverlap3(A, B, X);
+  internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest);
+  EXPECT_EQ(wide.overlapping, portable.overlapping) << tag;
+  EXPECT_EQ(wide.volume, portable.volume) << tag;
+  EXPECT_TRUE(wide.p_AC_A == portable.p_AC_A) << tag;
+  EXPECT_TRUE(wide.S_A == portable.S_A && wide.S_B == portable.S_B) << tag;
+  EXPECT_TRUE(wide.M_A == portable.M_A && wide.M_B == portable.M_B) << tag;
+  return wide.overlapping;
+}
+
 // The plane masks run four planes at a time with AVX2 where the processor has it, else two
 // with SSE2, else one, with the same arithmetic in the same order: every path must give the
-// same bits. The portable path is the reference (on a processor without AVX2 both runs take it).
+// same bits.
 TEST(Overlap3DSmall, EveryInstructionSetPathGivesTheSameBits) {
-  struct Restore {
-    ~Restore() { internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest); }
-  } restore;
   std::mt19937 rng(69);
   int overlapping = 0;
   for (int trial = 0; trial < 30; ++trial) {
@@ -763,22 +778,48 @@ TEST(Overlap3DSmall, EveryInstructionSetPathGivesTheSameBits) {
     const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
     for (int step = 0; step < 8; ++step) {
       const Pose3 X(X0.R, X0.p + 0.05 * step * u);
-      internal::setPlaneMaskPath(internal::PlaneMaskPath::Widest);
-      const Overlap3 wide = computeOverlap3(A, B, X);
-      internal::setPlaneMaskPath(internal::PlaneMaskPath::Portable);
-      const Overlap3 portable = computeOverlap3(A, B, X);
       const std::string tag = "trial " + std::to_string(trial) + " step " + std::to_string(step);
-      ASSERT_EQ(wide.overlapping, portable.overlapping) << tag;
-      EXPECT_EQ(wide.volume, portable.volume) << tag;
-      EXPECT_TRUE(wide.p_AC_A == portable.p_AC_A) << tag;
-      EXPECT_TRUE(wide.S_A == portable.S_A && wide.S_B == portable.S_B) << tag;
-      EXPECT_TRUE(wide.M_A == portable.M_A && wide.M_B == portable.M_B) << tag;
-      overlapping += wide.overlapping ? 1 : 0;
+      overlapping += expectSameOnEveryPath(A, B, X, tag) ? 1 : 0;
     }
   }
   // Both overlapping and apart poses were compared.
   EXPECT_GT(overlapping, 30);
   EXPECT_LT(overlapping, 30 * 8);
+}
+
+// The same for two boxes, whose corners and masks take AVX2 where the processor has it
+// (boxCorners in overlap3d.cpp): both paths give the same overlaps to the last bit, in both
+// orders, over shallow and deep poses, apart ones, and a box face flush with the other's.
+TEST(Overlap3DBoxes, EveryInstructionSetPathGivesTheSameBits) {
+  std::mt19937 rng(70);
+  std::uniform_real_distribution<double> size(0.05, 0.7);
+  int overlapping = 0, compared = 0;
+  auto compare = [&](const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X,
+                     const std::string& tag) {
+    overlapping += expectSameOnEveryPath(A, B, X, tag) ? 1 : 0;
+    ++compared;
+  };
+  for (int trial = 0; trial < 40; ++trial) {
+    const ConvexPolyhedron A = makeBox(Vec3(size(rng), size(rng), size(rng)));
+    const ConvexPolyhedron B = makeBox(Vec3(size(rng), size(rng), size(rng)));
+    const Pose3 X0 = overlappingPose(rng, A, B, 0.01, 0.2);
+    const Vec3 u = (X0 * B.centroid - A.centroid).normalized();
+    for (int step = 0; step < 8; ++step) {
+      const Pose3 X(X0.R, X0.p + 0.05 * step * u);
+      const std::string tag = "trial " + std::to_string(trial) + " step " + std::to_string(step);
+      compare(A, B, X, tag);
+      compare(B, A, X.inverse(), tag + " swapped");
+    }
+  }
+  // Flush: B's bottom face on A's top face, and B sunk 1/3 into it.
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.25)), B = makeBox(Vec3(0.2, 0.3, 0.1));
+  for (const double z : {0.35, 0.35 - 1.0 / 30}) {
+    const Pose3 X(Mat3::Identity(), Vec3(0.1, -0.05, z));
+    compare(A, B, X, "flush z " + std::to_string(z));
+    compare(B, A, X.inverse(), "flush swapped z " + std::to_string(z));
+  }
+  EXPECT_GT(overlapping, 60);
+  EXPECT_LT(overlapping, compared - 60);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 #if defined(__SSE2__)
@@ -737,6 +738,107 @@ uint32_t boxOutsideMask(const Vec3& v, const Vec3& h, Inside inside) {
   return m;
 }
 
+// A box's corners in another box's frame Q, c ± u0 ± u1 ± u2 by the bits of i (makeBox's
+// order), with their outside masks against Q's faces (boxOutsideMask) and the masks'
+// intersection and union. Both paths below add and compare in the same order as
+// boxOutsideMask does, so they give the same coordinates and bits (test_overlap3d).
+struct BoxCorners {
+  alignas(32) double x[3][8];  // coordinate j of corner i
+  uint32_t out[8];
+  uint32_t all, any;
+  Vec3 vertex(int i) const { return Vec3(x[0][i], x[1][i], x[2][i]); }
+};
+
+template <class Inside>
+void boxCornersPortable(const Vec3& c, const Vec3* u, const Vec3& h, Inside inside,
+                        BoxCorners& k) {
+  k.all = 0x3f;
+  k.any = 0;
+  for (int i = 0; i < 8; ++i) {
+    const Vec3 v = c + ((i & 1) ? u[0] : Vec3(-u[0])) + ((i & 2) ? u[1] : Vec3(-u[1])) +
+                   ((i & 4) ? u[2] : Vec3(-u[2]));
+    for (int j = 0; j < 3; ++j) k.x[j][i] = v[j];
+    k.out[i] = boxOutsideMask(v, h, inside);
+    k.all &= k.out[i];
+    k.any |= k.out[i];
+  }
+}
+
+#if defined(BULLET_EXT_X86_DISPATCH)
+// Byte i of kSpreadBits[b] is bit i of b: one face's set of outside corners turned into one
+// bit in each corner's byte.
+struct SpreadBits {
+  uint64_t v[256];
+  constexpr SpreadBits() : v() {
+    for (int b = 0; b < 256; ++b)
+      for (int i = 0; i < 8; ++i) v[b] |= uint64_t((b >> i) & 1) << (8 * i);
+  }
+};
+constexpr SpreadBits kSpreadBits;
+
+// Four corners at a time: corners 0-3 take -u2 and 4-7 +u2. The face distances are
+// -x - h and x - h, as in boxOutsideMask; a corner is outside unless the rule's comparison
+// holds (so NaN counts as outside, as there).
+template <class Inside>
+__attribute__((target("avx2"))) void boxCornersAvx2(const Vec3& c, const Vec3* u,
+                                                    const Vec3& h, Inside inside,
+                                                    BoxCorners& k) {
+  constexpr bool ruleB = std::is_same<Inside, InsideB>::value;
+  const __m256d bound = _mm256_set1_pd(ruleB ? -inside.tol : inside.tol);
+  const __m256d s0 = _mm256_setr_pd(-1, 1, -1, 1), s1 = _mm256_setr_pd(-1, -1, 1, 1);
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  uint32_t faceSet[6];  // bit i: corner i outside face f
+  for (int j = 0; j < 3; ++j) {
+    const __m256d base = _mm256_add_pd(
+        _mm256_add_pd(_mm256_set1_pd(c[j]), _mm256_mul_pd(s0, _mm256_set1_pd(u[0][j]))),
+        _mm256_mul_pd(s1, _mm256_set1_pd(u[1][j])));
+    const __m256d u2 = _mm256_set1_pd(u[2][j]), hj = _mm256_set1_pd(h[j]);
+    const __m256d lo = _mm256_sub_pd(base, u2), hi = _mm256_add_pd(base, u2);
+    _mm256_store_pd(k.x[j], lo);
+    _mm256_store_pd(k.x[j] + 4, hi);
+    const __m256d mLo = _mm256_sub_pd(_mm256_xor_pd(lo, sign), hj),
+                  mHi = _mm256_sub_pd(_mm256_xor_pd(hi, sign), hj);
+    const __m256d pLo = _mm256_sub_pd(lo, hj), pHi = _mm256_sub_pd(hi, hj);
+    __m256d oMLo, oMHi, oPLo, oPHi;
+    if (ruleB) {
+      oMLo = _mm256_cmp_pd(mLo, bound, _CMP_NLT_UQ);
+      oMHi = _mm256_cmp_pd(mHi, bound, _CMP_NLT_UQ);
+      oPLo = _mm256_cmp_pd(pLo, bound, _CMP_NLT_UQ);
+      oPHi = _mm256_cmp_pd(pHi, bound, _CMP_NLT_UQ);
+    } else {
+      oMLo = _mm256_cmp_pd(mLo, bound, _CMP_NLE_UQ);
+      oMHi = _mm256_cmp_pd(mHi, bound, _CMP_NLE_UQ);
+      oPLo = _mm256_cmp_pd(pLo, bound, _CMP_NLE_UQ);
+      oPHi = _mm256_cmp_pd(pHi, bound, _CMP_NLE_UQ);
+    }
+    faceSet[2 * j] = static_cast<uint32_t>(_mm256_movemask_pd(oMLo)) |
+                     static_cast<uint32_t>(_mm256_movemask_pd(oMHi)) << 4;
+    faceSet[2 * j + 1] = static_cast<uint32_t>(_mm256_movemask_pd(oPLo)) |
+                         static_cast<uint32_t>(_mm256_movemask_pd(oPHi)) << 4;
+  }
+  uint64_t bytes = 0;
+  k.all = k.any = 0;
+  for (int f = 0; f < 6; ++f) {
+    bytes |= kSpreadBits.v[faceSet[f]] << f;
+    k.all |= uint32_t{faceSet[f] == 0xff} << f;
+    k.any |= uint32_t{faceSet[f] != 0} << f;
+  }
+  for (int i = 0; i < 8; ++i) k.out[i] = static_cast<uint32_t>(bytes >> (8 * i)) & 0x3f;
+}
+#endif
+
+template <class Inside>
+void boxCorners(const Vec3& c, const Vec3* u, const Vec3& h, Inside inside, BoxCorners& k) {
+#if defined(BULLET_EXT_X86_DISPATCH)
+  static const bool avx2 = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  if (avx2 && !gPortablePlaneMasks) return boxCornersAvx2(c, u, h, inside, k);
+#endif
+  boxCornersPortable(c, u, h, inside, k);
+}
+
 // The polygons of G_B for two boxes, kept until the reference point is chosen.
 struct BoxPolygons {
   static constexpr int kCap = 4 + 6 + 1;  // a quad gains at most one vertex per plane
@@ -746,11 +848,13 @@ struct BoxPolygons {
   Vec3 v[6][kCap];
 };
 
-// Clip the faces of box P in `faces` (vertices v, in the other box Q's frame, with outside
-// masks `out` against Q's faces) by Q's planes into `polys`; R_QP turns P's face normals into Q.
+// Clip the faces of box P in `faces` (its corners k in the other box Q's frame, with their
+// outside masks against Q's faces) by Q's planes into `polys`; R_QP turns P's face normals
+// into Q.
 template <class Inside>
-void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, const uint32_t* out,
+void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const BoxCorners& corners,
                   const Mat3& R_QP, const Vec3& hQ, Inside inside, BoxPolygons& polys) {
+  const uint32_t* out = corners.out;
   Vec3 buf[BoxPolygons::kCap];
   for (; faces; faces &= faces - 1) {
     const int f = __builtin_ctz(faces);
@@ -768,7 +872,7 @@ void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const Vec3* v, cons
     const bool odd = (0x6996u >> ((any ^ (any >> 4)) & 15u)) & 1u;
     Vec3* cur = odd ? buf : slot;
     Vec3* next = odd ? slot : buf;
-    for (int i = 0; i < 4; ++i) cur[i] = v[idx[i]];
+    for (int i = 0; i < 4; ++i) cur[i] = corners.vertex(idx[i]);
     int n = 4;
     while (any && n >= 3) {
       const int k = __builtin_ctz(any);
@@ -1002,30 +1106,17 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   const Vec3 p_BAo = -(Rt * X_AB.p);
   const Vec3& hA = A.boxHalfExtents;
   const Vec3& hB = B.boxHalfExtents;
-  // Each box's vertices in the other's frame, and which of the other's planes they lie outside.
-  Vec3 vB[8], vA[8];
-  uint32_t outB[8], outA[8];
-  uint32_t allB = 0x3f, allA = 0x3f, anyB = 0, anyA = 0;
-  // Vertex i is the centre ± the half axes by the bits of i (makeBox's order).
+  // Each box's corners in the other's frame, and which of the other's planes they lie outside.
   const Vec3 uB[3] = {R.col(0) * hB.x(), R.col(1) * hB.y(), R.col(2) * hB.z()};
   const Vec3 uA[3] = {Rt.col(0) * hA.x(), Rt.col(1) * hA.y(), Rt.col(2) * hA.z()};
-  for (int i = 0; i < 8; ++i) {
-    vB[i] = X_AB.p + ((i & 1) ? uB[0] : Vec3(-uB[0])) + ((i & 2) ? uB[1] : Vec3(-uB[1])) +
-            ((i & 4) ? uB[2] : Vec3(-uB[2]));
-    vA[i] = p_BAo + ((i & 1) ? uA[0] : Vec3(-uA[0])) + ((i & 2) ? uA[1] : Vec3(-uA[1])) +
-            ((i & 4) ? uA[2] : Vec3(-uA[2]));
-    outB[i] = boxOutsideMask(vB[i], hA, InsideB{tol});
-    outA[i] = boxOutsideMask(vA[i], hB, InsideA{tol});
-    allB &= outB[i];
-    allA &= outA[i];
-    anyB |= outB[i];
-    anyA |= outA[i];
-  }
+  BoxCorners cB, cA;
+  boxCorners(X_AB.p, uB, hA, InsideB{tol}, cB);
+  boxCorners(p_BAo, uA, hB, InsideA{tol}, cA);
   // One plane with the other box wholly outside: apart or touching. Only the faces whose
   // planes the other box crosses can meet it (as for small bodies).
-  if (allB || allA) return {};
+  if (cB.all || cA.all) return {};
   BoxPolygons polysB;
-  boxClipFaces(B, anyA, vB, outB, R, hA, InsideB{tol}, polysB);
+  boxClipFaces(B, cA.any, cB, R, hA, InsideB{tol}, polysB);
   Integrator integ;
   SideSums sideA, sideB;
   if (!query.volume) {
@@ -1033,7 +1124,7 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
     return finishOverlap(A, B, query, integ, sideA, sideB);
   }
   // Shallow contacts: G_B alone (above). Otherwise A's side too.
-  if (boxCapsThroughOnePoint(polysB, outA, hA, kCullPad * std::max(A.size, B.size), integ, sideA,
+  if (boxCapsThroughOnePoint(polysB, cA.out, hA, kCullPad * std::max(A.size, B.size), integ, sideA,
                              sideB)) {
     return finishOverlap(A, B, query, integ, sideA, sideB);
   }
@@ -1041,7 +1132,7 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   integrate(polysB, integ, sideB, true);
   // A's side in B, about the same reference point.
   BoxPolygons polysA;
-  boxClipFaces(A, anyB, vA, outA, Rt, hB, InsideA{tol}, polysA);
+  boxClipFaces(A, cB.any, cA, Rt, hB, InsideA{tol}, polysA);
   Integrator integB;
   SideSums sideA_B;
   if (integ.haveRef) {
