@@ -848,7 +848,7 @@ struct BoxPolygons {
   Vec3 v[6][kCap];
 };
 
-// Clip the faces of box P in `faces` (its corners k in the other box Q's frame, with their
+// Clip the faces of box P in `faces` (its corners in the other box Q's frame, with their
 // outside masks against Q's faces) by Q's planes into `polys`; R_QP turns P's face normals
 // into Q.
 template <class Inside>
