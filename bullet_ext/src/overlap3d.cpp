@@ -750,8 +750,7 @@ struct BoxCorners {
 };
 
 template <class Inside>
-void boxCornersPortable(const Vec3& c, const Vec3* u, const Vec3& h, Inside inside,
-                        BoxCorners& k) {
+void boxCornersPortable(const Vec3& c, const Vec3* u, const Vec3& h, Inside inside, BoxCorners& k) {
   k.all = 0x3f;
   k.any = 0;
   for (int i = 0; i < 8; ++i) {
@@ -780,9 +779,8 @@ constexpr SpreadBits kSpreadBits;
 // -x - h and x - h, as in boxOutsideMask; a corner is outside unless the rule's comparison
 // holds (so NaN counts as outside, as there).
 template <class Inside>
-__attribute__((target("avx2"))) void boxCornersAvx2(const Vec3& c, const Vec3* u,
-                                                    const Vec3& h, Inside inside,
-                                                    BoxCorners& k) {
+__attribute__((target("avx2"))) void boxCornersAvx2(const Vec3& c, const Vec3* u, const Vec3& h,
+                                                    Inside inside, BoxCorners& k) {
   constexpr bool ruleB = std::is_same<Inside, InsideB>::value;
   const __m256d bound = _mm256_set1_pd(ruleB ? -inside.tol : inside.tol);
   const __m256d s0 = _mm256_setr_pd(-1, 1, -1, 1), s1 = _mm256_setr_pd(-1, -1, 1, 1);
