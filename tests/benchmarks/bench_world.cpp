@@ -15,50 +15,57 @@
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
 
 using namespace bullet_ext;
 
-struct Pile {
+// A world with a floor and a square bin of four walls (inner half width `half`, walls of half
+// length `length` and half height `height`), bodies added by add(), and finish(): friction
+// and restitution on every body, volume or penetration contact installed (none for Bullet),
+// then 0.05 s of settling before timing. The shapes are the Bin's (own), so that they outlive
+// the contact world, whose uninstall gives every body's AABB again.
+struct Bin {
   btDefaultCollisionConfiguration config;
   btCollisionDispatcher dispatcher{&config};
   btDbvtBroadphase broadphase;
   btSequentialImpulseConstraintSolver solver;
   btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
-  btBoxShape box{btVector3(0.1, 0.1, 0.1)};
-  btStaticPlaneShape floor{btVector3(0, 0, 1), 0.0};
-  btBoxShape wallX{btVector3(0.1, 1.5, 2.0)};
-  btBoxShape wallY{btVector3(1.5, 0.1, 2.0)};
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btDefaultMotionState>> states;
   std::vector<std::unique_ptr<btRigidBody>> bodies;
   std::unique_ptr<ContactWorld> contact;
-  double dt;
 
-  btRigidBody* add(btCollisionShape* s, double mass, const btVector3& p) {
+  Bin(double half, double length, double height) {
+    world.setGravity(btVector3(0, 0, -9.81));
+    auto* wallX = own<btBoxShape>(btVector3(0.1, length, height));
+    auto* wallY = own<btBoxShape>(btVector3(length, 0.1, height));
+    add(own<btStaticPlaneShape>(btVector3(0, 0, 1), 0.0), 0, btVector3(0, 0, 0));
+    add(wallX, 0, btVector3(-half - 0.1, 0, height));
+    add(wallX, 0, btVector3(half + 0.1, 0, height));
+    add(wallY, 0, btVector3(0, -half - 0.1, height));
+    add(wallY, 0, btVector3(0, half + 0.1, height));
+  }
+
+  template <class Shape, class... Args>
+  Shape* own(Args&&... args) {
+    shapes.push_back(std::make_unique<Shape>(std::forward<Args>(args)...));
+    return static_cast<Shape*>(shapes.back().get());
+  }
+
+  btRigidBody* add(btCollisionShape* s, double mass, const btVector3& p,
+                   const btQuaternion& q = btQuaternion::getIdentity()) {
     btVector3 inertia(0, 0, 0);
     if (mass > 0) s->calculateLocalInertia(mass, inertia);
-    states.push_back(std::make_unique<btDefaultMotionState>(btTransform(btQuaternion::getIdentity(), p)));
+    states.push_back(std::make_unique<btDefaultMotionState>(btTransform(q, p)));
     bodies.push_back(std::make_unique<btRigidBody>(btRigidBody::btRigidBodyConstructionInfo(mass, states.back().get(), s, inertia)));
     world.addRigidBody(bodies.back().get());
     return bodies.back().get();
   }
 
-  Pile(ContactMethod* method, double step) : dt(step) {
-    world.setGravity(btVector3(0, 0, -9.81));
-    add(&floor, 0, btVector3(0, 0, 0));
-    const double half = 1.0 + 0.2;  // inner half width of the bin
-    add(&wallX, 0, btVector3(-half - 0.1, 0, 2.0));
-    add(&wallX, 0, btVector3(half + 0.1, 0, 2.0));
-    add(&wallY, 0, btVector3(0, -half - 0.1, 2.0));
-    add(&wallY, 0, btVector3(0, half + 0.1, 2.0));
-    std::mt19937 rng(1);
-    std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
-    for (int i = 0; i < 10; ++i)
-      for (int j = 0; j < 10; ++j)
-        for (int k = 0; k < 10; ++k)
-          add(&box, 1.0, btVector3(-0.99 + 0.22 * i + jitter(rng), -0.99 + 0.22 * j + jitter(rng), 0.101 + 0.202 * k));
+  void finish(ContactMethod* method, double dt) {
     for (auto& b : bodies) b->setFriction(0.5), b->setRestitution(0.3);
     if (method) {
       WorldContactDef def = defaultWorldContactDef();
@@ -69,31 +76,45 @@ struct Pile {
       def.friction = 0.5;
       contact = install(world, def);
     }
-    // Settle into contact before timing.
     for (int i = 0; i < static_cast<int>(0.05 / dt); ++i) world.stepSimulation(dt, 0, dt);
   }
 };
 
+struct Pile : Bin {
+  Pile(ContactMethod* method, double dt) : Bin(1.0 + 0.2, 1.5, 2.0) {
+    btCollisionShape* box = own<btBoxShape>(btVector3(0.1, 0.1, 0.1));
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> jitter(-1e-3, 1e-3);
+    for (int i = 0; i < 10; ++i)
+      for (int j = 0; j < 10; ++j)
+        for (int k = 0; k < 10; ++k)
+          add(box, 1.0, btVector3(-0.99 + 0.22 * i + jitter(rng), -0.99 + 0.22 * j + jitter(rng), 0.101 + 0.202 * k));
+    finish(method, dt);
+  }
+};
+
+// One world step per iteration of a Scene (Pile, CompoundPile); counters as above.
+template <class Scene>
 void run(benchmark::State& state, ContactMethod* method, double dt) {
-  Pile pile(method, dt);
+  Scene scene(method, dt);
   double stage = 0;
   long contacts = 0, steps = 0;
   double critical = 1e300;
   for (auto _ : state) {
-    pile.world.stepSimulation(dt, 0, dt);
-    if (pile.contact) {
-      const EnergyLedger L = pile.contact->ledger();
+    scene.world.stepSimulation(dt, 0, dt);
+    if (scene.contact) {
+      const EnergyLedger L = scene.contact->ledger();
       stage += L.stageSeconds;
       contacts += L.contacts;
       if (L.criticalTimeStep > 0) critical = std::min(critical, L.criticalTimeStep);
     } else {
-      contacts += pile.dispatcher.getNumManifolds();
+      contacts += scene.dispatcher.getNumManifolds();
     }
     ++steps;
   }
   state.counters["dt"] = dt;
   state.counters["contacts"] = static_cast<double>(contacts) / static_cast<double>(steps);
-  if (pile.contact) {
+  if (scene.contact) {
     state.counters["stage_seconds_per_step"] = stage / static_cast<double>(steps);
     if (critical < 1e300) state.counters["critical_dt"] = critical;
   }
@@ -102,10 +123,10 @@ void run(benchmark::State& state, ContactMethod* method, double dt) {
 ContactMethod kVolume = ContactMethod::Volume;
 ContactMethod kPenetration = ContactMethod::Penetration;
 
-void BM_Pile1000_volume(benchmark::State& s) { run(s, &kVolume, 1e-4); }
-void BM_Pile1000_penetration(benchmark::State& s) { run(s, &kPenetration, 1e-4); }
-void BM_Pile1000_bullet(benchmark::State& s) { run(s, nullptr, 1e-4); }
-void BM_Pile1000_bullet_dt240(benchmark::State& s) { run(s, nullptr, 1.0 / 240); }
+void BM_Pile1000_volume(benchmark::State& s) { run<Pile>(s, &kVolume, 1e-4); }
+void BM_Pile1000_penetration(benchmark::State& s) { run<Pile>(s, &kPenetration, 1e-4); }
+void BM_Pile1000_bullet(benchmark::State& s) { run<Pile>(s, nullptr, 1e-4); }
+void BM_Pile1000_bullet_dt240(benchmark::State& s) { run<Pile>(s, nullptr, 1.0 / 240); }
 
 BENCHMARK(BM_Pile1000_volume)->Name("BM_Pile1000/volume")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pile1000_penetration)->Name("BM_Pile1000/penetration")->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -116,87 +137,29 @@ BENCHMARK(BM_Pile1000_bullet_dt240)->Name("BM_Pile1000/bullet_dt240")->Unit(benc
 // child (radius 0.05, half length 0.05, tessellated) on its short leg, dropped in a 4 × 4 × 4
 // grid so that they settle onto the floor and onto each other: compound pairs, compounds
 // against the floor and the walls. One step per iteration after 0.05 s of settling.
-struct CompoundPile {
-  btDefaultCollisionConfiguration config;
-  btCollisionDispatcher dispatcher{&config};
-  btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &config};
-  btBoxShape cube{btVector3(0.05, 0.05, 0.05)};
-  btCylinderShapeZ drum{btVector3(0.05, 0.05, 0.05)};
-  btCompoundShape piece;
-  btStaticPlaneShape floor{btVector3(0, 0, 1), 0.0};
-  btBoxShape wallX{btVector3(0.1, 0.6, 1.0)};
-  btBoxShape wallY{btVector3(0.6, 0.1, 1.0)};
-  std::vector<std::unique_ptr<btDefaultMotionState>> states;
-  std::vector<std::unique_ptr<btRigidBody>> bodies;
-  std::unique_ptr<ContactWorld> contact;
-
-  btRigidBody* add(btCollisionShape* s, double mass, const btTransform& X) {
-    btVector3 inertia(0, 0, 0);
-    if (mass > 0) s->calculateLocalInertia(mass, inertia);
-    states.push_back(std::make_unique<btDefaultMotionState>(X));
-    bodies.push_back(std::make_unique<btRigidBody>(
-        btRigidBody::btRigidBodyConstructionInfo(mass, states.back().get(), s, inertia)));
-    world.addRigidBody(bodies.back().get());
-    return bodies.back().get();
-  }
-
-  CompoundPile(ContactMethod* method, double dt) {
-    world.setGravity(btVector3(0, 0, -9.81));
+struct CompoundPile : Bin {
+  CompoundPile(ContactMethod* method, double dt) : Bin(0.5, 0.6, 1.0) {
+    auto* cube = own<btBoxShape>(btVector3(0.05, 0.05, 0.05));
+    auto* drum = own<btCylinderShapeZ>(btVector3(0.05, 0.05, 0.05));
+    auto* piece = own<btCompoundShape>();
     const btQuaternion I = btQuaternion::getIdentity();
-    piece.addChildShape(btTransform(I, btVector3(-0.05, -0.05, 0)), &cube);
-    piece.addChildShape(btTransform(I, btVector3(0.05, -0.05, 0)), &cube);
-    piece.addChildShape(btTransform(I, btVector3(-0.05, 0.05, 0)), &cube);
-    piece.addChildShape(btTransform(I, btVector3(-0.05, 0.15, 0)), &drum);
-    add(&floor, 0, btTransform(I, btVector3(0, 0, 0)));
-    const double half = 0.5;  // inner half width of the bin
-    add(&wallX, 0, btTransform(I, btVector3(-half - 0.1, 0, 1.0)));
-    add(&wallX, 0, btTransform(I, btVector3(half + 0.1, 0, 1.0)));
-    add(&wallY, 0, btTransform(I, btVector3(0, -half - 0.1, 1.0)));
-    add(&wallY, 0, btTransform(I, btVector3(0, half + 0.1, 1.0)));
+    piece->addChildShape(btTransform(I, btVector3(-0.05, -0.05, 0)), cube);
+    piece->addChildShape(btTransform(I, btVector3(0.05, -0.05, 0)), cube);
+    piece->addChildShape(btTransform(I, btVector3(-0.05, 0.05, 0)), cube);
+    piece->addChildShape(btTransform(I, btVector3(-0.05, 0.15, 0)), drum);
     std::mt19937 rng(2);
     std::uniform_real_distribution<double> angle(0, 2 * M_PI);
     for (int i = 0; i < 4; ++i)
       for (int j = 0; j < 4; ++j)
         for (int k = 0; k < 4; ++k)
-          add(&piece, 1.0,
-              btTransform(btQuaternion(btVector3(0, 0, 1), angle(rng)),
-                          btVector3(-0.36 + 0.24 * i, -0.36 + 0.24 * j, 0.06 + 0.12 * k)));
-    for (auto& b : bodies) b->setFriction(0.5), b->setRestitution(0.3);
-    if (method) {
-      WorldContactDef def = defaultWorldContactDef();
-      def.method = *method;
-      def.potential = powerPotential(6.1e9, 2.0);
-      def.restitution = 0.3;
-      def.friction = 0.5;
-      contact = install(world, def);
-    }
-    for (int i = 0; i < static_cast<int>(0.05 / dt); ++i) world.stepSimulation(dt, 0, dt);
+          add(piece, 1.0, btVector3(-0.36 + 0.24 * i, -0.36 + 0.24 * j, 0.06 + 0.12 * k),
+              btQuaternion(btVector3(0, 0, 1), angle(rng)));
+    finish(method, dt);
   }
 };
 
-void runCompounds(benchmark::State& state, ContactMethod* method, double dt) {
-  CompoundPile pile(method, dt);
-  double stage = 0;
-  long contacts = 0, steps = 0;
-  for (auto _ : state) {
-    pile.world.stepSimulation(dt, 0, dt);
-    if (pile.contact) {
-      stage += pile.contact->ledger().stageSeconds;
-      contacts += pile.contact->ledger().contacts;
-    } else {
-      contacts += pile.dispatcher.getNumManifolds();
-    }
-    ++steps;
-  }
-  state.counters["dt"] = dt;
-  state.counters["contacts"] = static_cast<double>(contacts) / static_cast<double>(steps);
-  if (pile.contact) state.counters["stage_seconds_per_step"] = stage / static_cast<double>(steps);
-}
-
-void BM_Compounds64_volume(benchmark::State& s) { runCompounds(s, &kVolume, 1e-4); }
-void BM_Compounds64_bullet(benchmark::State& s) { runCompounds(s, nullptr, 1e-4); }
+void BM_Compounds64_volume(benchmark::State& s) { run<CompoundPile>(s, &kVolume, 1e-4); }
+void BM_Compounds64_bullet(benchmark::State& s) { run<CompoundPile>(s, nullptr, 1e-4); }
 
 BENCHMARK(BM_Compounds64_volume)->Name("BM_Compounds64/volume")->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Compounds64_bullet)->Name("BM_Compounds64/bullet")->Unit(benchmark::kMillisecond)->MinTime(2.0);
