@@ -26,11 +26,17 @@ Cap cap(double r, double t) {
   return {kPi * t * t * (3.0 * r - t) / 3.0, 3.0 * (2.0 * r - t) * (2.0 * r - t) / (4.0 * (3.0 * r - t))};
 }
 
-// Two unit vectors completing n to a right-handed frame (e1 × e2 = n).
+// Two unit vectors completing the unit vector n to a right-handed frame (e1 × e2 = n), without
+// a square root: with σ = sgn n_z, a = -1/(σ + n_z) and b = n_x n_y a,
+//   e1 = (1 + σ n_x² a, σ b, -σ n_x),   e2 = (b, σ + n_y² a, -n_y)
+// (Duff et al., "Building an orthonormal basis, revisited", JCGT 2017). σ + n_z is at least 1
+// in magnitude, so a stays bounded.
 void basis(const Vec3& n, Vec3& e1, Vec3& e2) {
-  const Vec3 t = std::abs(n.x()) < 0.6 ? Vec3::UnitX() : (std::abs(n.y()) < 0.6 ? Vec3::UnitY() : Vec3::UnitZ());
-  e1 = (t - n * n.dot(t)).normalized();
-  e2 = n.cross(e1);
+  const double sg = std::copysign(1.0, n.z());
+  const double a = -1.0 / (sg + n.z());
+  const double b = n.x() * n.y() * a;
+  e1 = Vec3(1.0 + sg * n.x() * n.x() * a, sg * b, -sg * n.x());
+  e2 = Vec3(b, sg + n.y() * n.y() * a, -n.y());
 }
 
 // The part of segment a→b (2D, relative to a circle's centre) inside the circle of radius
@@ -42,8 +48,10 @@ bool circleCut(const Vec2& a, const Vec2& d, double rho2, double& t1, double& t2
   const double disc = B * B - A * C;
   if (!(A > 0) || disc <= 0) return false;
   // The root of larger magnitude first, the other from the product of roots (no cancellation).
+  // disc > 0 makes |q| positive; one division serves both roots, q/A and C/q.
   const double q = -(B + std::copysign(std::sqrt(disc), B));
-  double r1 = q / A, r2 = q != 0 ? C / q : 0.0;
+  const double inv = 1.0 / (q * A);
+  double r1 = q * q * inv, r2 = C * A * inv;
   if (r1 > r2) std::swap(r1, r2);
   t1 = r1;
   t2 = r2;
@@ -238,12 +246,12 @@ SphereSums sphereSums(const ConvexPolyhedron& A, double R, const Vec3& c, bool i
       const Vec2 y1 = a + s1[k] * d, y2 = a + s2[k] * d;
       const double cr = cross2(y1, y2);
       Af += 0.5 * cr;
-      If += cr * (y1.squaredNorm() + y1.dot(y2) + y2.squaredNorm()) / 12.0;
+      If += cr * (y1.squaredNorm() + y1.dot(y2) + y2.squaredNorm()) * (1.0 / 12.0);
       // sgn h Δθ - Δ atan(h s/(p₀ Q)) as one arctangent per end: with x = s/p₀ and
       // y = |h| s/(p₀ Q), xy ≥ 0 and atan x - atan y = atan((x - y)/(1 + xy)), which is
       //   atan( s p₀ (p₀² + s²) / ((Q + |h|)(p₀² Q + |h| s²)) ),
       // smooth through p₀ = 0 (a piece on a line through the foot subtends nothing).
-      const Vec2 tHat = d.normalized();
+      const Vec2 tHat = d * (1.0 / std::sqrt(d.squaredNorm()));
       const double p0 = cross2(y1, tHat);
       auto F = [&](const Vec2& y) {
         const double sy = y.dot(tHat);
