@@ -439,6 +439,48 @@ TEST(Overlap3DBoxes, BoxPathAgreesWithTheGeneralPath) {
   EXPECT_LT(both, 100);
 }
 
+// Most shallow contacts of two boxes are tetrahedra (a corner of either through a face of the
+// other, or an edge of each across the other), which the box path integrates without clipping
+// when the tetrahedron's corners prove it is all of O (boxTetra in overlap3d.cpp). The
+// reference is the same path with the tetrahedra clipped (setBoxTetraPath(false)); the poses
+// run from depth 1e-4 to 0.3 of the size in both orders, so every kind is taken and many poses
+// fall through to the clipping (checked).
+TEST(Overlap3DBoxes, TetrahedraAgreeWithClipping) {
+  std::mt19937 rng(71);
+  const ConvexPolyhedron A = makeBox(Vec3(0.5, 1.0 / 3, 0.7)), B = makeBox(Vec3(0.4, 0.6, 0.25));
+  const internal::BoxTetraKind kinds[] = {internal::BoxTetraKind::CornerOfB,
+                                          internal::BoxTetraKind::CornerOfA,
+                                          internal::BoxTetraKind::Edges};
+  long taken[3] = {0, 0, 0}, calls = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const double frac = std::pow(10.0, -4.0 + 3.5 * (trial % 8) / 7.0);
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
+    for (const bool swap : {false, true}) {
+      const ConvexPolyhedron& P = swap ? B : A;
+      const ConvexPolyhedron& Q = swap ? A : B;
+      const Pose3 X = swap ? X_AB.inverse() : X_AB;
+      for (const bool volume : {true, false}) {
+        OverlapQuery3 q;
+        q.volume = volume;
+        long before[3];
+        for (int k = 0; k < 3; ++k) before[k] = internal::boxTetraCount(kinds[k]);
+        const Overlap3 o = computeOverlap3(P, Q, X, q);
+        for (int k = 0; k < 3; ++k) taken[k] += internal::boxTetraCount(kinds[k]) - before[k];
+        internal::setBoxTetraPath(false);
+        const Overlap3 c = computeOverlap3(P, Q, X, q);
+        internal::setBoxTetraPath(true);
+        expectSameOverlap(o, c, A.volume, trial);
+        ++calls;
+      }
+    }
+  }
+  // Each kind is taken (84, 84 and 200 of the 1200 calls), and the clipping is reached too.
+  for (int k = 0; k < 3; ++k) EXPECT_GT(taken[k], calls / 20) << k;
+  const long all = taken[0] + taken[1] + taken[2];
+  EXPECT_GT(all, calls / 5);
+  EXPECT_LT(all, calls / 2);
+}
+
 // Poses where O reaches both planes of an axis of each box, so that both sides are clipped in
 // either order: two bars crossed like a plus sign (O spans A's width in y and B's in x), flat
 // and tilted, against the general path.

@@ -893,6 +893,10 @@ void integrate(const BoxPolygons& polys, Integrator& integ, SideSums& side, bool
 
 // Two-box calls that clipped both sides (internal::boxBothSidesCount).
 std::atomic<long> gBoxBothSides{0};
+// Two-box calls whose overlap was a tetrahedron (internal::boxTetraCount), and the switch of
+// that path (internal::setBoxTetraPath).
+std::atomic<long> gBoxTetra[3] = {{0}, {0}, {0}};
+bool gBoxTetraPath = true;
 
 // The point c where the planes of a box Q that O comes near meet (Q's frame), from O's extent
 // [lo, hi] over one side's polygons and Q's vertices inside the other body (`insideQ`, vertex
@@ -1097,6 +1101,192 @@ bool smallBoxOneSided(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
   return true;
 }
 
+// u · (v × w) in scalars (Eigen's packet form writes the cross product one coordinate at a
+// time and reads it back two at a time, which defeats store-to-load forwarding).
+double tripleProduct(const Vec3& u, const Vec3& v, const Vec3& w) {
+  return u.x() * (v.y() * w.z() - v.z() * w.y()) + u.y() * (v.z() * w.x() - v.x() * w.z()) +
+         u.z() * (v.x() * w.y() - v.y() * w.x());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Two boxes whose overlap is a tetrahedron: most shallow contacts, a corner of one box through
+// a face of the other, or an edge of each across an edge of the other. Four face planes, three
+// of one box and one of the other or two of each, meet three at a time in four points w_0..w_3;
+// let T be their hull, face m the triangle opposite w_m. O lies inside all four planes. When
+// every w_i lies strictly inside every face plane of both boxes (so in O), each plane holds a
+// face of T with the fourth point strictly on its inner side: T is the intersection of the
+// four half-spaces, which holds O, and O holds T (O is convex). So O = T, and a guess of the
+// four planes from the corners' masks, checked this way, replaces the clipping; a guess that
+// fails its check costs a few products, and the clipping decides.
+// Sums of T about w_0, with d_i = w_i - w_0: V = |d_1 · (d_2 × d_3)| / 6, ∫ (x - w_0) dV =
+// V (d_1 + d_2 + d_3) / 4; face m, of centroid c_m and outward unit normal n_m (its plane's), has
+// area a_m = |n_m · ((y - x) × (z - x))| / 2 over its corners x, y, z, S_m = a_m n_m and moment
+// (c_m - w_0) × S_m about w_0.
+struct BoxTetra {
+  Vec3 w[4];    // in A
+  Vec3 n[4];    // outward normal of face m (opposite w_m), in A
+  bool onA[4];  // face m lies on A
+};
+
+// Distance of x beyond box face f (axis f/2, side f%2): ±x_{f/2} - h_{f/2}.
+double boxFaceDistance(int f, const Vec3& x, const Vec3& h) {
+  return ((f & 1) ? x[f >> 1] : -x[f >> 1]) - h[f >> 1];
+}
+
+// x lies inside every face of the box h, except face `skip` (-1: none), by more than tol.
+bool strictlyInBox(const Vec3& x, const Vec3& h, int skip, double tol) {
+  bool in = true;
+  for (int i = 0; i < 3; ++i) {
+    in = in && (skip == 2 * i || -x[i] - h[i] < -tol) && (skip == 2 * i + 1 || x[i] - h[i] < -tol);
+  }
+  return in;
+}
+
+// Corner p of box P lies inside box Q and its three neighbours p ^ 1, p ^ 2, p ^ 4 lie
+// beyond face k of Q: w_0 = p, and w_{1+j} where the edge towards p ^ (1 << j) crosses face k
+// (all in Q's frame). Face 0 lies on Q's face k; face 1+j on P's face of axis j through p.
+bool cornerTetra(const BoxCorners& c, int p, const Vec3& hQ, double tol, Vec3* w, int& k) {
+  const Vec3 x = c.vertex(p);
+  // A's rule counts a corner within tol outside as inside; the certificate needs it strictly in.
+  if (!strictlyInBox(x, hQ, -1, tol)) return false;
+  w[0] = x;
+  // Of the faces all three neighbours lie beyond, the one whose crossings lie inside the others.
+  for (uint32_t m = c.out[p ^ 1] & c.out[p ^ 2] & c.out[p ^ 4]; m; m &= m - 1) {
+    k = __builtin_ctz(m);
+    const double dp = boxFaceDistance(k, x, hQ);
+    bool in = true;
+    for (int j = 0; j < 3 && in; ++j) {
+      const Vec3 y = c.vertex(p ^ (1 << j));
+      const double dy = boxFaceDistance(k, y, hQ);
+      w[1 + j] = x + (dp / (dp - dy)) * (y - x);
+      in = dy > 0.0 && strictlyInBox(w[1 + j], hQ, k, tol);
+    }
+    if (in) return true;
+  }
+  return false;
+}
+
+// The point where edge x → y crosses box face f, if x lies beyond it and y inside by more
+// than tol (either way round), and the point lies inside the box's other faces by tol.
+bool edgeCrossesFace(const Vec3& x, const Vec3& y, int f, const Vec3& h, double tol, Vec3& z) {
+  const double dx = boxFaceDistance(f, x, h), dy = boxFaceDistance(f, y, h);
+  if (!((dx > 0.0 && dy < -tol) || (dy > 0.0 && dx < -tol))) return false;
+  z = x + (dx / (dx - dy)) * (y - x);
+  return strictlyInBox(z, h, f, tol);
+}
+
+// Edge e0 → e1 of B, along B's axis b, enters A through face k1 and leaves through face k2 of
+// another axis, at w_0 and w_1 (e0 lies beyond k1 and e1 does not, e1 beyond k2 and e0 does
+// not). A's edge where k1 and k2 meet crosses B's faces f1 and f2 through B's edge at w_2 and
+// w_3. Faces: 0 on k2, 1 on k1, 2 on f2, 3 on f1.
+bool edgeTetra(const BoxCorners& cB, const BoxCorners& cA, const Pose3& X_AB, const Vec3& hA,
+               const Vec3& hB, double tol, BoxTetra& t) {
+  for (int b = 0; b < 3; ++b) {
+    for (int e0 = 0; e0 < 8; ++e0) {
+      // Each edge once, from its corner on the minus side of axis b (entering through k1 one way
+      // is leaving through it the other way: the same tetrahedron).
+      if (e0 >> b & 1) continue;
+      const int e1 = e0 | (1 << b);
+      // One face of A beyond each end and not the other.
+      const uint32_t only0 = cB.out[e0] & ~cB.out[e1], only1 = cB.out[e1] & ~cB.out[e0];
+      if (!only0 || !only1) continue;
+      const Vec3 x0 = cB.vertex(e0), x1 = cB.vertex(e1);
+      // The faces where the edge enters and leaves A: of those each end lies beyond, the one
+      // whose crossing lies inside A's other faces; they are on two different axes.
+      int k1 = -1, k2 = -1;
+      for (uint32_t m = only0; m && k1 < 0; m &= m - 1)
+        if (edgeCrossesFace(x0, x1, __builtin_ctz(m), hA, tol, t.w[0])) k1 = __builtin_ctz(m);
+      if (k1 < 0) continue;
+      for (uint32_t m = only1; m && k2 < 0; m &= m - 1)
+        if (edgeCrossesFace(x0, x1, __builtin_ctz(m), hA, tol, t.w[1])) k2 = __builtin_ctz(m);
+      if (k2 < 0 || (k1 >> 1) == (k2 >> 1)) continue;
+      // A's edge on k1 and k2: its corners u, v differ along the third axis a.
+      const int a1 = k1 >> 1, a2 = k2 >> 1, a = 3 - a1 - a2;
+      const int u = ((k1 & 1) << a1) | ((k2 & 1) << a2), v = u | (1 << a);
+      // B's faces through its edge: the other two axes, on e0's sides.
+      const int b1 = (b + 1) % 3, b2 = (b + 2) % 3;
+      const int f1 = 2 * b1 + (e0 >> b1 & 1), f2 = 2 * b2 + (e0 >> b2 & 1);
+      Vec3 q1, q2;
+      if (!edgeCrossesFace(cA.vertex(u), cA.vertex(v), f1, hB, tol, q1)) continue;
+      if (!edgeCrossesFace(cA.vertex(u), cA.vertex(v), f2, hB, tol, q2)) continue;
+      t.w[2] = X_AB * q1;
+      t.w[3] = X_AB * q2;
+      t.n[0] = ((k2 & 1) ? 1.0 : -1.0) * Vec3::Unit(a2);
+      t.n[1] = ((k1 & 1) ? 1.0 : -1.0) * Vec3::Unit(a1);
+      t.n[2] = ((f2 & 1) ? 1.0 : -1.0) * X_AB.R.col(b2);
+      t.n[3] = ((f1 & 1) ? 1.0 : -1.0) * X_AB.R.col(b1);
+      t.onA[0] = t.onA[1] = true;
+      t.onA[2] = t.onA[3] = false;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Which tetrahedron, if any: B's corner in A, A's corner in B, or two edges (the cases above,
+// numbered as internal::BoxTetraKind), or -1.
+int boxTetra(const BoxCorners& cB, const BoxCorners& cA, const Pose3& X_AB, const Vec3& hA,
+             const Vec3& hB, double tol, BoxTetra& t) {
+  const uint32_t insideB = boxVerticesInside(cB.out), insideA = boxVerticesInside(cA.out);
+  int k;
+  if (insideB && !insideA) {
+    // One corner of B in A, through face k of A.
+    if (insideB & (insideB - 1)) return -1;
+    const int p = __builtin_ctz(insideB);
+    if (!cornerTetra(cB, p, hA, tol, t.w, k)) return -1;
+    t.n[0] = ((k & 1) ? 1.0 : -1.0) * Vec3::Unit(k >> 1);
+    t.onA[0] = true;
+    for (int j = 0; j < 3; ++j) {
+      t.n[1 + j] = ((p >> j & 1) ? 1.0 : -1.0) * X_AB.R.col(j);
+      t.onA[1 + j] = false;
+    }
+    return 0;
+  }
+  if (insideA && !insideB) {
+    // One corner of A in B, through face k of B: found in B's frame, turned into A's.
+    if (insideA & (insideA - 1)) return -1;
+    const int p = __builtin_ctz(insideA);
+    if (!cornerTetra(cA, p, hB, tol, t.w, k)) return -1;
+    for (Vec3& w : t.w) w = X_AB * w;
+    t.n[0] = ((k & 1) ? 1.0 : -1.0) * X_AB.R.col(k >> 1);
+    t.onA[0] = false;
+    for (int j = 0; j < 3; ++j) {
+      t.n[1 + j] = ((p >> j & 1) ? 1.0 : -1.0) * Vec3::Unit(j);
+      t.onA[1 + j] = true;
+    }
+    return 1;
+  }
+  if (insideA || insideB) return -1;
+  return edgeTetra(cB, cA, X_AB, hA, hB, tol, t) ? 2 : -1;
+}
+
+Overlap3 tetraOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                      const OverlapQuery3& query, const BoxTetra& t) {
+  Integrator integ;
+  SideSums sideA, sideB;
+  integ.haveRef = true;
+  integ.ref = t.w[0];
+  const Vec3 d[4] = {Vec3::Zero(), t.w[1] - t.w[0], t.w[2] - t.w[0], t.w[3] - t.w[0]};
+  integ.V = std::abs(tripleProduct(d[1], d[2], d[3])) * (1.0 / 6.0);
+  integ.firstMoment = (0.25 * integ.V) * (d[1] + d[2] + d[3]);
+  for (int m = 0; m < 4; ++m) {
+    // The face's corners: the other three points.
+    const Vec3& x = d[m == 0 ? 1 : 0];
+    const Vec3& y = d[m <= 1 ? 2 : 1];
+    const Vec3& z = d[m <= 2 ? 3 : 2];
+    const double a = 0.5 * std::abs(tripleProduct(t.n[m], y - x, z - x));
+    const Vec3 ac = (a * (1.0 / 3.0)) * (x + y + z);
+    SideSums& side = t.onA[m] ? sideA : sideB;
+    side.S += a * t.n[m];
+    side.M += ac.cross(t.n[m]);
+    side.ac += ac;
+    side.area += a;
+  }
+  // Without the volume only G_B is reported, as when it is clipped (edge case 5).
+  if (!query.volume) sideA = SideSums{};
+  return finishOverlap(A, B, query, integ, sideA, sideB);
+}
+
 Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                        const OverlapQuery3& query, double tol) {
   const Mat3& R = X_AB.R;
@@ -1113,6 +1303,16 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   // One plane with the other box wholly outside: apart or touching. Only the faces whose
   // planes the other box crosses can meet it (as for small bodies).
   if (cB.all || cA.all) return {};
+  // A tetrahedron needs no clipping.
+  BoxTetra tetra;
+  const int kind = gBoxTetraPath ? boxTetra(cB, cA, X_AB, hA, hB, tol, tetra) : -1;
+  if (kind >= 0) {
+    // A plain load and store: this path takes many calls, and a locked increment would cost
+    // more than a statistic may (concurrent calls can lose counts).
+    gBoxTetra[kind].store(gBoxTetra[kind].load(std::memory_order_relaxed) + 1,
+                          std::memory_order_relaxed);
+    return tetraOverlap(A, B, query, tetra);
+  }
   BoxPolygons polysB;
   boxClipFaces(B, cA.any, cB, R, hA, InsideB{tol}, polysB);
   Integrator integ;
@@ -1168,6 +1368,14 @@ long internal::boxSmallBothSidesCount() {
 
 long internal::boxBothSidesCount() {
   return gBoxBothSides.load(std::memory_order_relaxed);
+}
+
+long internal::boxTetraCount(internal::BoxTetraKind kind) {
+  return gBoxTetra[static_cast<int>(kind)].load(std::memory_order_relaxed);
+}
+
+void internal::setBoxTetraPath(bool enabled) {
+  gBoxTetraPath = enabled;
 }
 
 void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {

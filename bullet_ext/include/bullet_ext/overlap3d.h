@@ -17,13 +17,18 @@
 //   1-2. early-out: bounding spheres, then the 15-axis test of the bounding boxes;
 //   3. which faces can take part. For boxes and small bodies, a face whose plane no vertex of
 //      the other body crosses cannot meet it. Two boxes (makeBox) are clipped in each other's
-//      frame, where a plane distance is one subtraction, and when O's vertices come near at
-//      most one face of A per axis (the usual shallow contact), A's side is not clipped at all:
-//      the reference point is put where those faces' planes meet, so that their polygons add
-//      nothing to V and the centroid, and S_A = -S_B, M_A = -M_B by closure (derivation above
-//      boxCapsThroughOnePoint). A box and a body of at most 64 faces (either order) do the
-//      same: the other body's faces are clipped by the box planes, and the box's side comes
-//      from closure under the same condition (smallSideInBox). Bodies of at most 64 faces test
+//      frame, where a plane distance is one subtraction. Most shallow contacts of two boxes
+//      are tetrahedra: a corner of either through a face of the other, or an edge of each
+//      across the other. Such a tetrahedron is guessed from the corners' masks and proved to be
+//      all of O by its four corners lying strictly inside both boxes (derivation above BoxTetra
+//      in overlap3d.cpp); its sums come from its four triangles, without clipping. Otherwise,
+//      when O's vertices come near at most one face of A per axis (the usual shallow contact),
+//      A's side is not clipped at all: the reference point is put where those faces' planes
+//      meet, so that their polygons add nothing to V and the centroid, and S_A = -S_B,
+//      M_A = -M_B by closure (derivation above boxCapsThroughOnePoint). A box and a body of
+//      at most 64 faces (either order) do the same: the other body's faces are clipped by the
+//      box planes, and the box's side comes from closure under the same condition
+//      (smallSideInBox). Bodies of at most 64 faces test
 //      every face plane against every vertex of the other body (a separating-plane early-out whose
 //      outcome also says which planes can cut which face), and when A and B meet only the planes of
 //      faces that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
