@@ -253,13 +253,14 @@ SphereSums sphereSums(const ConvexPolyhedron& A, double R, const Vec3& c, bool i
       // smooth through p₀ = 0 (a piece on a line through the foot subtends nothing).
       const Vec2 tHat = d * (1.0 / std::sqrt(d.squaredNorm()));
       const double p0 = cross2(y1, tHat);
-      auto F = [&](const Vec2& y) {
+      // Q = |y - c| is R for an end on the circle (|y|² = ρ² = R² - h²).
+      auto F = [&](const Vec2& y, bool onCircle) {
         const double sy = y.dot(tHat);
-        const double Q = std::sqrt(p0 * p0 + sy * sy + h * h);
+        const double Q = onCircle ? R : std::sqrt(p0 * p0 + sy * sy + h * h);
         const double den = (Q + ah) * (p0 * p0 * Q + ah * sy * sy);
         return den > 0 ? std::atan(sy * p0 * (p0 * p0 + sy * sy) / den) : 0.0;
       };
-      Of += sg * (F(y2) - F(y1));
+      Of += sg * (F(y2, s2[k] < 1.0) - F(y1, s1[k] > 0.0));
     }
     // The outside pieces: the boundary between the end P of one inside piece and the start Q
     // of the next stays outside the circle, and the region it cuts off with the arc from P to
