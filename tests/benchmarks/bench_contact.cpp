@@ -51,8 +51,9 @@
 // Results go through benchmark::DoNotOptimize; scalars as const values (benchmark 1.7.1's
 // non-const overload uses a "+m,r" constraint that GCC can miscompile for scalars).
 //
-// Running (the machine is shared: repeat and compare medians):
-//   bench_contact --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// Running (the machine is shared: repeat and compare medians; its processors can differ in
+// speed, so pin the run to one):
+//   taskset -c 0 bench_contact --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //                 --benchmark_enable_random_interleaving=true --benchmark_out=bench.json
 //   python3 tests/benchmarks/ratio_table.py bench.json
 #include <bullet_ext/bullet_shapes.h>
