@@ -18,7 +18,8 @@
 // Poses: 256 per benchmark from a fixed seed, A at a random world pose, B at a random
 // direction with a penetration of 1 % / 10 % of the size along it (bisected on first touch).
 //
-//   bench_shapes --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   taskset -c 0 bench_shapes --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// (pinned: the machine's processors can differ in speed, and a run that moves skews ratios)
 #include <bullet_ext/bullet_shapes.h>
 #include <bullet_ext/contact.h>
 #include <bullet_ext/sphere.h>
