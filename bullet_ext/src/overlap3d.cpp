@@ -893,9 +893,10 @@ void integrate(const BoxPolygons& polys, Integrator& integ, SideSums& side, bool
 
 // Two-box calls that clipped both sides (internal::boxBothSidesCount).
 std::atomic<long> gBoxBothSides{0};
-// Two-box calls whose overlap was a tetrahedron (internal::boxTetraCount), and the switch of
-// that path (internal::setBoxTetraPath).
-std::atomic<long> gBoxTetra[3] = {{0}, {0}, {0}};
+// Two-box calls on this thread whose overlap was a tetrahedron (internal::boxTetraCount): per
+// thread, because this path takes many calls and a shared counter would bounce between the
+// threads of a parallel force stage. And the switch of that path (internal::setBoxTetraPath).
+thread_local long tBoxTetra[3] = {0, 0, 0};
 bool gBoxTetraPath = true;
 
 // The point c where the planes of a box Q that O comes near meet (Q's frame), from O's extent
@@ -1128,18 +1129,10 @@ struct BoxTetra {
   bool onA[4];  // face m lies on A
 };
 
-// Distance of x beyond box face f (axis f/2, side f%2): ±x_{f/2} - h_{f/2}.
-double boxFaceDistance(int f, const Vec3& x, const Vec3& h) {
-  return ((f & 1) ? x[f >> 1] : -x[f >> 1]) - h[f >> 1];
-}
-
-// x lies inside every face of the box h, except face `skip` (-1: none), by more than tol.
-bool strictlyInBox(const Vec3& x, const Vec3& h, int skip, double tol) {
-  bool in = true;
-  for (int i = 0; i < 3; ++i) {
-    in = in && (skip == 2 * i || -x[i] - h[i] < -tol) && (skip == 2 * i + 1 || x[i] - h[i] < -tol);
-  }
-  return in;
+// x lies inside every face of the box h except those in `skip` (bits) by more than tol: B's
+// rule (boxOutsideMask) sets no other bit.
+bool strictlyInBox(const Vec3& x, const Vec3& h, uint32_t skip, double tol) {
+  return !(boxOutsideMask(x, h, InsideB{tol}) & ~skip);
 }
 
 // Corner p of box P lies inside box Q and its three neighbours p ^ 1, p ^ 2, p ^ 4 lie
@@ -1148,18 +1141,18 @@ bool strictlyInBox(const Vec3& x, const Vec3& h, int skip, double tol) {
 bool cornerTetra(const BoxCorners& c, int p, const Vec3& hQ, double tol, Vec3* w, int& k) {
   const Vec3 x = c.vertex(p);
   // A's rule counts a corner within tol outside as inside; the certificate needs it strictly in.
-  if (!strictlyInBox(x, hQ, -1, tol)) return false;
+  if (!strictlyInBox(x, hQ, 0, tol)) return false;
   w[0] = x;
   // Of the faces all three neighbours lie beyond, the one whose crossings lie inside the others.
   for (uint32_t m = c.out[p ^ 1] & c.out[p ^ 2] & c.out[p ^ 4]; m; m &= m - 1) {
     k = __builtin_ctz(m);
-    const double dp = boxFaceDistance(k, x, hQ);
+    const double dp = boxPlane(k, hQ).signedDistance(x);
     bool in = true;
     for (int j = 0; j < 3 && in; ++j) {
       const Vec3 y = c.vertex(p ^ (1 << j));
-      const double dy = boxFaceDistance(k, y, hQ);
+      const double dy = boxPlane(k, hQ).signedDistance(y);
       w[1 + j] = x + (dp / (dp - dy)) * (y - x);
-      in = dy > 0.0 && strictlyInBox(w[1 + j], hQ, k, tol);
+      in = dy > 0.0 && strictlyInBox(w[1 + j], hQ, 1u << k, tol);
     }
     if (in) return true;
   }
@@ -1169,10 +1162,10 @@ bool cornerTetra(const BoxCorners& c, int p, const Vec3& hQ, double tol, Vec3* w
 // The point where edge x → y crosses box face f, if x lies beyond it and y inside by more
 // than tol (either way round), and the point lies inside the box's other faces by tol.
 bool edgeCrossesFace(const Vec3& x, const Vec3& y, int f, const Vec3& h, double tol, Vec3& z) {
-  const double dx = boxFaceDistance(f, x, h), dy = boxFaceDistance(f, y, h);
+  const double dx = boxPlane(f, h).signedDistance(x), dy = boxPlane(f, h).signedDistance(y);
   if (!((dx > 0.0 && dy < -tol) || (dy > 0.0 && dx < -tol))) return false;
   z = x + (dx / (dx - dy)) * (y - x);
-  return strictlyInBox(z, h, f, tol);
+  return strictlyInBox(z, h, 1u << f, tol);
 }
 
 // Edge e0 → e1 of B, along B's axis b, enters A through face k1 and leaves through face k2 of
@@ -1228,36 +1221,27 @@ bool edgeTetra(const BoxCorners& cB, const BoxCorners& cA, const Pose3& X_AB, co
 int boxTetra(const BoxCorners& cB, const BoxCorners& cA, const Pose3& X_AB, const Vec3& hA,
              const Vec3& hB, double tol, BoxTetra& t) {
   const uint32_t insideB = boxVerticesInside(cB.out), insideA = boxVerticesInside(cA.out);
+  if (!insideA && !insideB) return edgeTetra(cB, cA, X_AB, hA, hB, tol, t) ? 2 : -1;
+  // One corner of B in A (found in A's frame), or one of A in B (in B's frame, turned into A's).
+  if (insideA && insideB) return -1;
+  const bool cornerOfB = insideB != 0;
+  const uint32_t inside = cornerOfB ? insideB : insideA;
+  if (inside & (inside - 1)) return -1;
+  const int p = __builtin_ctz(inside);
   int k;
-  if (insideB && !insideA) {
-    // One corner of B in A, through face k of A.
-    if (insideB & (insideB - 1)) return -1;
-    const int p = __builtin_ctz(insideB);
-    if (!cornerTetra(cB, p, hA, tol, t.w, k)) return -1;
-    t.n[0] = ((k & 1) ? 1.0 : -1.0) * Vec3::Unit(k >> 1);
-    t.onA[0] = true;
-    for (int j = 0; j < 3; ++j) {
-      t.n[1 + j] = ((p >> j & 1) ? 1.0 : -1.0) * X_AB.R.col(j);
-      t.onA[1 + j] = false;
-    }
-    return 0;
+  if (!cornerTetra(cornerOfB ? cB : cA, p, cornerOfB ? hA : hB, tol, t.w, k)) return -1;
+  // Face 0 on the other box's face k, faces 1-3 on the corner's own faces through it.
+  const Vec3 n_k = ((k & 1) ? 1.0 : -1.0) * Vec3::Unit(k >> 1);
+  t.n[0] = cornerOfB ? n_k : Vec3(X_AB.R * n_k);
+  t.onA[0] = cornerOfB;
+  for (int j = 0; j < 3; ++j) {
+    const double side = (p >> j & 1) ? 1.0 : -1.0;
+    t.n[1 + j] = cornerOfB ? Vec3(side * X_AB.R.col(j)) : Vec3(side * Vec3::Unit(j));
+    t.onA[1 + j] = !cornerOfB;
   }
-  if (insideA && !insideB) {
-    // One corner of A in B, through face k of B: found in B's frame, turned into A's.
-    if (insideA & (insideA - 1)) return -1;
-    const int p = __builtin_ctz(insideA);
-    if (!cornerTetra(cA, p, hB, tol, t.w, k)) return -1;
+  if (!cornerOfB)
     for (Vec3& w : t.w) w = X_AB * w;
-    t.n[0] = ((k & 1) ? 1.0 : -1.0) * X_AB.R.col(k >> 1);
-    t.onA[0] = false;
-    for (int j = 0; j < 3; ++j) {
-      t.n[1 + j] = ((p >> j & 1) ? 1.0 : -1.0) * Vec3::Unit(j);
-      t.onA[1 + j] = true;
-    }
-    return 1;
-  }
-  if (insideA || insideB) return -1;
-  return edgeTetra(cB, cA, X_AB, hA, hB, tol, t) ? 2 : -1;
+  return cornerOfB ? 0 : 1;
 }
 
 Overlap3 tetraOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
@@ -1307,10 +1291,7 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   BoxTetra tetra;
   const int kind = gBoxTetraPath ? boxTetra(cB, cA, X_AB, hA, hB, tol, tetra) : -1;
   if (kind >= 0) {
-    // A plain load and store: this path takes many calls, and a locked increment would cost
-    // more than a statistic may (concurrent calls can lose counts).
-    gBoxTetra[kind].store(gBoxTetra[kind].load(std::memory_order_relaxed) + 1,
-                          std::memory_order_relaxed);
+    ++tBoxTetra[kind];
     return tetraOverlap(A, B, query, tetra);
   }
   BoxPolygons polysB;
@@ -1371,7 +1352,7 @@ long internal::boxBothSidesCount() {
 }
 
 long internal::boxTetraCount(internal::BoxTetraKind kind) {
-  return gBoxTetra[static_cast<int>(kind)].load(std::memory_order_relaxed);
+  return tBoxTetra[static_cast<int>(kind)];
 }
 
 void internal::setBoxTetraPath(bool enabled) {

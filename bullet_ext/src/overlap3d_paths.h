@@ -20,12 +20,12 @@ long volumeBoundApartCount();
 // planes of one of A's axes (boxCapsThroughOnePoint failed), since the program started.
 long boxBothSidesCount();
 
-// How many two-box calls found their overlap to be a tetrahedron of each kind and skipped the
-// clipping (boxTetra in overlap3d.cpp) since the program started: a corner of B through a face
-// of A, a corner of A through a face of B, or an edge of each across the other.
-// setBoxTetraPath(false) makes every two-box call clip, the reference that test_overlap3d
-// compares that path with. Neither is for use while other threads run the kernel (the counts
-// are statistics, which concurrent calls can leave short).
+// How many two-box calls on the calling thread found their overlap to be a tetrahedron of each
+// kind and skipped the clipping (boxTetra in overlap3d.cpp) since the thread started: a corner
+// of B through a face of A, a corner of A through a face of B, or an edge of each across the
+// other. setBoxTetraPath(false) makes every two-box call clip, the reference that
+// test_overlap3d compares that path with; it is not for use while other threads run the
+// kernel.
 enum class BoxTetraKind { CornerOfB, CornerOfA, Edges };
 long boxTetraCount(BoxTetraKind kind);
 void setBoxTetraPath(bool enabled);

@@ -6,8 +6,9 @@
 // A tessellated shape's polyhedron reaches beyond getAabb by up to its tolerance
 // (ContactWorldImpl::aabbReach; with refined patches, also by its share of the refinement
 // gap; ContactWorldImpl::broadphaseReach gives 0 for a body that never takes the volume or
-// penetration model, so that its AABB and the islands it joins stay Bullet's), so with a reach above the threshold a pair would begin after its polyhedra overlap and
-// end before they part, and φ would jump at both ends. So every AABB that updateSingleAabb
+// penetration model, so that its AABB and the islands it joins stay Bullet's), so with a
+// reach above the threshold a pair would begin after its polyhedra overlap and end before
+// they part, and φ would jump at both ends. So every AABB that updateSingleAabb
 // gives this broadphase is padded by max(0, reach - gContactBreakingThreshold) of its body's
 // shape, and the AABB a new proxy gets (btCollisionWorld::addCollisionObject's, without the
 // threshold) by the whole reach: each proxy's AABB holds its polyhedra, two bodies' AABBs meet
