@@ -215,6 +215,61 @@ TEST(Contact2D, ThroughPenetrationPoint) {
   EXPECT_GT(c.force_on_A.norm(), 0.0);
 }
 
+// The normal and the contact point are geometric: the same for every stiffness. Regression:
+// they were taken from |F|, so kn = 1e160 gave the normal [0, 0, 0] (|F|² overflowed) with a
+// nonzero force, and kn = 1e-160 in 2D a normal off by 1e-3 (|F| subnormal).
+TEST(Contact3D, NormalAndPointDoNotDependOnStiffness) {
+  std::mt19937 rng(77);
+  for (int trial = 0; trial < 10; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 12, Vec3(1.0, 0.7, 0.5));
+    const ConvexPolyhedron B = makeBox(Vec3(0.3, 0.45, 1.0 / 3));
+    const Pose3 X_AB = overlappingPose(rng, A, B, 1e-3, 0.1);
+    const Pose3 X_WA = randomPose(rng, 20.0);
+    const Pose3 X_WB = X_WA * X_AB;
+    const Contact3 ref = computeContact3(A, X_WA, B, X_WB, defWith(powerPotential(1.0, 2.0)));
+    ASSERT_TRUE(ref.hasPoint) << trial;
+    for (const double kn : {1e-160, 1e-60, 1e60, 1e160}) {
+      for (const bool swap : {false, true}) {
+        const ContactDef def = defWith(powerPotential(kn, 2.0));
+        const Contact3 c = swap ? computeContact3(B, X_WB, A, X_WA, def)
+                                : computeContact3(A, X_WA, B, X_WB, def);
+        ASSERT_TRUE(c.hasPoint) << trial << " kn " << kn;
+        const Vec3 n = swap ? Vec3(-c.normal) : c.normal;
+        EXPECT_LE((n - ref.normal).norm(), 1e-12) << trial << " kn " << kn << " swap " << swap;
+        EXPECT_LE((c.point - ref.point).norm(), 1e-9) << trial << " kn " << kn << " swap " << swap;
+        EXPECT_NEAR(c.normal.norm(), 1.0, 1e-15);
+      }
+    }
+  }
+}
+
+TEST(Contact2D, NormalAndPointDoNotDependOnStiffness) {
+  // Through-penetration (two chains of G_B): the point comes from the line of action.
+  const ConvexPolygon A = makeRectangle(Vec2(0.5, 0.4));
+  const ConvexPolygon bar = makeRectangle(Vec2(2.0, 0.05));
+  const Pose2 X_WA(0.2, Vec2(1, 2));
+  const Pose2 X_WB = X_WA * Pose2(0.3, Vec2(0.1, 0.25));
+  // And a corner contact (one chain), the chord midpoint.
+  const ConvexPolygon P = makeRectangle(Vec2(1.0 / 3, 0.25));
+  const Pose2 X_WP = X_WA * Pose2(0.7, Vec2(0.75, 0.5));
+  for (const ConvexPolygon* B : {&bar, &P}) {
+    const Pose2& X_WBb = B == &bar ? X_WB : X_WP;
+    const Contact2 ref = computeContact2(A, X_WA, *B, X_WBb, defWith(linearPotential(1.0)));
+    ASSERT_TRUE(ref.hasPoint);
+    for (const double kn : {1e-160, 1e160}) {
+      for (const bool swap : {false, true}) {
+        const ContactDef def = defWith(linearPotential(kn));
+        const Contact2 c = swap ? computeContact2(*B, X_WBb, A, X_WA, def)
+                                : computeContact2(A, X_WA, *B, X_WBb, def);
+        ASSERT_TRUE(c.hasPoint) << kn;
+        const Vec2 n = swap ? Vec2(-c.normal) : c.normal;
+        EXPECT_LE((n - ref.normal).norm(), 1e-12) << kn << " swap " << swap;
+        EXPECT_LE((c.point - ref.point).norm(), 1e-9) << kn << " swap " << swap;
+      }
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Work (energy conservation of the force field)
 

@@ -752,6 +752,16 @@ TEST(ContactProbeErrors, EachBadCaseNamesItsFieldAndTheRunGoesOn) {
       {tri, goodA, ""},  // 2D with 3D
       {goodA, json(5), ".b"},
       {goodA, json(), ".b"},
+      // Sizes beyond [1e-50, 1e50]. Regression: spheres and disks had no range, and a pair
+      // one radius apart at r = 1e103 came out as apart; the tessellated shapes' errors
+      // named neither the body nor the field.
+      {{{"shape", "sphere"}, {"radius", 1e103}}, goodB, ".a.radius"},
+      {{{"shape", "sphere"}, {"radius", 1e-150}}, goodB, ".a.radius"},
+      {{{"shape", "disk"}, {"radius", 1e200}}, tri, ".a.radius"},
+      {goodA, {{"shape", "ellipsoid"}, {"radii", {1e60, 1, 1}}}, ".b.radii[0]"},
+      {goodA, {{"shape", "cylinder"}, {"radius", 1}, {"half_height", 1e200}}, ".b.half_height"},
+      {goodA, {{"shape", "cone"}, {"radius", 1e-9}, {"half_height", 1}}, ".b"},  // spans no volume
+      {polygon({{0, 0}, {1e200, 0}, {0, 1e200}}), tri, ".a.vertices"},
   };
   json cases = json::array({pair("first", goodA, goodB)});
   for (std::size_t i = 0; i < bad.size(); ++i)
@@ -968,6 +978,15 @@ TEST(ContactProbeShapes, PenetrationMeasure) {
   EXPECT_NEAR(num(r.lines[0]["depth"]), d, 1e-15);
   expectVecNear(v3(r.lines[0]["force_on_a"]), Vec3(-kn * std::pow(d, 1.5) * u), 1e-14, "force");
   EXPECT_NEAR(num(r.lines[0]["potential_energy"]), 0.4 * kn * std::pow(d, 2.5), 1e-15);
+  // Volume and centroid stay the lens's: two caps of heights t, each V = π t² (3r - t)/3 with
+  // its centroid 3 (2r - t)² / (4 (3r - t)) from its sphere's centre. Regression: the centroid
+  // was the penetration contact point (the middle of the depth).
+  const double tA = d * (rB - rA + D) / (2 * D), tB = d * (rA - rB + D) / (2 * D);
+  const double vA = kPi * tA * tA * (3 * rA - tA) / 3, vB = kPi * tB * tB * (3 * rB - tB) / 3;
+  const double zA = 3 * (2 * rA - tA) * (2 * rA - tA) / (4 * (3 * rA - tA));
+  const double zB = D - 3 * (2 * rB - tB) * (2 * rB - tB) / (4 * (3 * rB - tB));
+  EXPECT_NEAR(num(r.lines[0]["volume"]), vA + vB, 1e-15);
+  expectVecNear(v3(r.lines[0]["centroid"]), Vec3((vA * zA + vB * zB) / (vA + vB) * u), 1e-14, "centroid");
   expectVecNear(v2(r.lines[1]["force_on_a"]), Vec2(0, -kn * std::pow(d, 1.5)), 1e-14, "2D force");
   ASSERT_TRUE(r.lines[2].contains("error"));
   const std::string e = r.lines[2]["error"];

@@ -195,6 +195,13 @@ TEST(Overlap2DShapes, BadPolygonsAreRefused) {
   EXPECT_NE(message({{0, 0}, {1, 0}}).find("at least 3"), std::string::npos);
   EXPECT_NE(message({{0, 0}, {1, 0}, {2, 0}}).find("no area"), std::string::npos);
   EXPECT_NE(message({{0, 0}, {1, 0}, {NAN, 1}}).find("not finite"), std::string::npos);
+  // Sizes beyond the supported range. Regression: vertices of 1e200 were refused as spanning
+  // no area (their cross products overflowed), and 1e-60 ones likewise.
+  EXPECT_NE(message({{0, 0}, {1e200, 0}, {0, 1e200}}).find("supported range (|x| <= 1e50)"),
+            std::string::npos);
+  EXPECT_NE(message({{0, 0}, {1e-60, 0}, {0, 1e-60}}).find("below the supported range"),
+            std::string::npos);
+  EXPECT_EQ(message({{0, 0}, {1e49, 0}, {0, 1e49}}), "accepted");
   // A pentagram's outline turns twice.
   std::vector<Vec2> star;
   for (int i = 0; i < 5; ++i) star.emplace_back(std::cos(4 * M_PI * i / 5), std::sin(4 * M_PI * i / 5));

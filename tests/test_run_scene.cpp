@@ -596,6 +596,18 @@ TEST(RunSceneErrors, BadScenesNameTheField) {
        },
        "bodies[1].position"},
       {[](json& s) { s["bodies"][1]["linear_velocity"] = 3; }, "bodies[1].linear_velocity"},
+      // Sizes beyond the kernels' range, and a shape too thin to tessellate. Regression: a
+      // sphere of radius 1e200 ran (and blew up); the cone's error named no body.
+      {[](json& s) { s["bodies"][1] = {{"shape", "sphere"}, {"radius", 1e200}, {"mass", 1}}; },
+       "bodies[1].radius: expected a size within the supported range"},
+      {[](json& s) {
+         s["bodies"][1] = {{"shape", "cone"}, {"radius", 1e-9}, {"half_height", 1}, {"mass", 1}};
+       },
+       "bodies[1]: cannot tessellate this body: cone"},
+      {[](json& s) {
+         s["bodies"][1] = {{"shape", "ellipsoid"}, {"radii", {1, 1e60, 1}}, {"mass", 1}};
+       },
+       "bodies[1].radii[1]"},
       {[](json& s) { s["bodies"][1]["shape"] = "torus"; },
        "bodies[1].shape: unknown shape \"torus\""},
       {[](json& s) { s["bodies"][1]["shape"] = 7; }, "bodies[1].shape"},
@@ -1017,8 +1029,11 @@ TEST(RunSceneWarnings, BodyWhollyInsideAnotherIsReported) {
   const std::string w = warningsOf(r.summary);
   EXPECT_NE(w.find("step 0: 1 pair(s) with one body wholly inside the other"), std::string::npos)
       << w;
-  // Bullet's own contacts have no such notion.
-  EXPECT_EQ(warningsOf(runDoc(scene, "--method bullet").summary), "");
+  // Bullet's own contacts have no such notion (they push the box out, from an initial energy
+  // of 0 J, which is reported as such).
+  const std::string wb = warningsOf(runDoc(scene, "--method bullet").summary);
+  EXPECT_EQ(wb.find("wholly inside"), std::string::npos) << wb;
+  EXPECT_NE(wb.find("the initial energy is 0 J"), std::string::npos) << wb;
 }
 
 // An overlap of a third of the smaller box (a 0.3 m cube pushed 0.1 m into a static slab) is
@@ -1042,6 +1057,32 @@ TEST(RunSceneWarnings, DeepOverlapIsReported) {
   EXPECT_NE(w.find("step 0: an overlap reached 0.333 of the smaller body's volume"), std::string::npos) << w;
   const SceneRun shallow = runDoc(scene(0.003), "--method volume");
   EXPECT_EQ(warningsOf(shallow.summary), "");
+  // The penetration methods compute no overlap volume: the ratio is null, not 0. Regression:
+  // they reported 0 for this same third-deep overlap.
+  for (const char* method : {"penetration", "penetration_mpr"}) {
+    const SceneRun pen = runDoc(scene(0.1), std::string("--method ") + method);
+    EXPECT_EQ(pen.status, 0) << pen.err;
+    EXPECT_TRUE(pen.summary["max_overlap_ratio"].is_null()) << method << pen.summary.dump();
+  }
+  EXPECT_NEAR(num(deep.summary["max_overlap_ratio"]), 1.0 / 3, 1e-9);
+}
+
+// With an initial energy of 0 J the relative error is not defined: null, with a warning and
+// the absolute error. Regression: the absolute error was reported as the relative one.
+TEST(RunSceneWarnings, ZeroInitialEnergyHasNoRelativeError) {
+  const json scene = {{"steps", 10},
+                      {"bodies", {{{"shape", "box"}, {"half_extents", {1, 1, 1}}, {"mass", 1}}}}};
+  const SceneRun r = runDoc(scene, "--method volume");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(num(r.summary["energy_initial"]), 0.0);
+  EXPECT_TRUE(r.summary["max_rel_energy_error"].is_null()) << r.summary.dump();
+  EXPECT_GT(num(r.summary["max_abs_energy_error"]), 0.0);
+  EXPECT_NE(warningsOf(r.summary).find("the initial energy is 0 J"), std::string::npos);
+  // A nonzero initial energy: both, and their ratio is |E0|.
+  const SceneRun drop = runScene(scenePath("box_drop.json"), "--method volume --steps 2000");
+  ASSERT_EQ(drop.status, 0) << drop.err;
+  EXPECT_NEAR(num(drop.summary["max_abs_energy_error"]) / num(drop.summary["max_rel_energy_error"]),
+              std::abs(num(drop.summary["energy_initial"])), 1e-9);
 }
 
 TEST(RunSceneWarnings, BlowUpStopsWithStatusThree) {

@@ -472,6 +472,12 @@ TEST(Penetration, HertzConstant) {
   EXPECT_THROW(hertzConstant(E, 0.7, R, E, nu, R), InvalidInput);
   EXPECT_THROW(validatePenetrationLaw({1.0, 0.5}), InvalidInput);
   EXPECT_THROW(validateRadius(0.0, "radius"), InvalidInput);
+  // The range of polyhedra. Regression: r = 1e103 and 1e-150 were accepted, and a pair of
+  // them one radius apart came out as apart (the lens volume overflowed or underflowed).
+  EXPECT_THROW(validateRadius(1e103, "radius"), InvalidInput);
+  EXPECT_THROW(validateRadius(1e-150, "radius"), InvalidInput);
+  EXPECT_NO_THROW(validateRadius(1e50, "radius"));
+  EXPECT_NO_THROW(validateRadius(1e-50, "radius"));
   try {
     validateRadius(NAN, "a.radius");
   } catch (const InvalidInput& e) {

@@ -44,12 +44,18 @@ Contact3 contactFromOverlap(const Overlap3& o, const Pose3& X_WA, const Vec3& p_
   c.force_on_B = -c.force_on_A;
   c.torque_on_B = -c.torque_on_A - (X_WA.p - p_WBo).cross(c.force_on_A);
   if (haveVolume) c.centroid = X_WA * o.p_AC_A;
-  const double F2 = c.force_on_A.squaredNorm();
-  if (F2 > 0) {
-    c.normal = c.force_on_A / std::sqrt(F2);
+  // The normal and the line of action are geometric: n_c = sgn(φ') S_B/|S_B|, and
+  // (F × T)/|F|² = (S_B × M_B)/|S_B|² = (ŝ × M_B)/|S_B| with ŝ = S_B/|S_B|, free of φ'. Taken
+  // from |F| they would depend on kn, and |F|² leaves the double range for extreme stiffnesses
+  // or sizes. S_B is scaled by its largest coordinate before squaring, for the same reason.
+  const double sMax = o.S_B.cwiseAbs().maxCoeff();
+  if (dphi != 0.0 && sMax > 0.0) {
+    const Vec3 u = o.S_B / sMax;
+    const double uNorm = u.norm();
+    const Vec3 sHat_A = u / uNorm;
+    c.normal = X_WA.R * (dphi > 0.0 ? sHat_A : Vec3(-sHat_A));
     if (def.computeContactPoint) {
-      // (F × T)/|F|² written as (n × T)/|F|, which does not overflow for large bodies.
-      const Vec3 base = X_WA.p + c.normal.cross(c.torque_on_A) / std::sqrt(F2);
+      const Vec3 base = X_WA.p + X_WA.R * (sHat_A.cross(o.M_B) / (sMax * uNorm));
       c.point = base + c.normal * c.normal.dot(c.centroid - base);
       c.hasPoint = true;
     }
@@ -80,14 +86,19 @@ Contact2 contactFromOverlap(const Overlap2& o, const Pose2& X_WA, const Vec2& p_
   c.force_on_B = -c.force_on_A;
   c.torque_on_B = -c.torque_on_A - cross2(X_WA.p - p_WBo, c.force_on_A);
   if (haveArea) c.centroid = X_WA * o.p_AC_A;
-  const double F2 = c.force_on_A.squaredNorm();
-  if (F2 > 0) {
-    c.normal = c.force_on_A / std::sqrt(F2);
+  // Geometric as in 3D: T (F_y, -F_x)/|F|² = M_B (ŝ_y, -ŝ_x)/|S_B|.
+  const double sMax = o.S_B.cwiseAbs().maxCoeff();
+  if (dphi != 0.0 && sMax > 0.0) {
+    const Vec2 u = o.S_B / sMax;
+    const double uNorm = u.norm();
+    const Vec2 sHat_A = u / uNorm;
+    c.normal = X_WA.R * (dphi > 0.0 ? sHat_A : Vec2(-sHat_A));
     if (def.computeContactPoint) {
       if (o.chainsB == 1) {
         c.point = X_WA * (0.5 * (o.g_A + o.h_A));
       } else {
-        const Vec2 base = X_WA.p + c.torque_on_A * Vec2(c.normal.y(), -c.normal.x()) / std::sqrt(F2);
+        const Vec2 base =
+            X_WA.p + X_WA.R * (o.M_B * Vec2(sHat_A.y(), -sHat_A.x()) / (sMax * uNorm));
         c.point = base + c.normal * c.normal.dot(c.centroid - base);
       }
       c.hasPoint = true;

@@ -15,11 +15,25 @@ ConvexPolygon makePolygon(const std::vector<Vec2>& input, const std::string& wha
       throw InvalidInput(s.str());
     }
   }
+  for (size_t i = 0; i < input.size(); ++i) {
+    if (input[i].cwiseAbs().maxCoeff() > kMaxLength) {
+      std::ostringstream s;
+      s.precision(17);
+      s << what << ": vertex " << i << " lies outside the supported range (|x| <= 1e50): ["
+        << input[i].x() << ", " << input[i].y() << "]";
+      throw InvalidInput(s.str());
+    }
+  }
   if (input.size() < 3) {
     throw InvalidInput(what + ": a polygon needs at least 3 vertices, got " + std::to_string(input.size()));
   }
   double extent = 0;
   for (const Vec2& v : input) extent = std::max(extent, (v - input[0]).norm());
+  if (extent > 0 && extent < kMinLength) {
+    std::ostringstream s;
+    s << what << ": the shape's extent " << extent << " is below the supported range (1e-50)";
+    throw InvalidInput(s.str());
+  }
   const double tol = 1e-12 * extent;
 
   // Drop coincident and collinear vertices; reject reflex ones and clockwise order.

@@ -21,8 +21,8 @@ std::string fmt(const Vec3& v) {
 }
 
 // Coordinates beyond this range would overflow volumes (size³) and their products.
-constexpr double kMaxCoordinate = 1e50;
-constexpr double kMinExtent = 1e-50;
+constexpr double kMaxCoordinate = kMaxLength;
+constexpr double kMinExtent = kMinLength;
 
 void requireFinite(const std::vector<Vec3>& points, const std::string& what) {
   for (size_t i = 0; i < points.size(); ++i) {
@@ -121,6 +121,15 @@ void finish(ConvexPolyhedron& P, const std::string& what) {
 }
 
 }  // namespace
+
+void validateLength(double x, const std::string& what) {
+  if (!(x >= kMinLength && x <= kMaxLength)) {
+    std::ostringstream m;
+    m.precision(17);
+    m << what << " must be a positive, finite length within [1e-50, 1e50], got " << x;
+    throw InvalidInput(m.str());
+  }
+}
 
 // Volume and centroid: cones from a vertex to every face, fanned into tetrahedra; then the
 // bounding box and sphere, and a bounding sphere per face centred on its vertex box.

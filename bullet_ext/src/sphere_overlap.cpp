@@ -86,7 +86,7 @@ Lens lens(double rA, double rB, double D) {
 }  // namespace
 
 void validateRadius(double r, const std::string& what) {
-  if (!(r > 0) || !std::isfinite(r)) throw InvalidInput(what + " must be positive and finite, got " + num(r));
+  validateLength(r, what);
 }
 
 // ---------------------------------------------------------------------------------------

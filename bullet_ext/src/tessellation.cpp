@@ -18,9 +18,7 @@ constexpr int kMinSegments = 3;
 std::string num(double x) { return numberText(x, 6); }
 
 void requirePositive(double x, const std::string& what, const std::string& field) {
-  if (!std::isfinite(x) || !(x > 0) || x > 1e50) {
-    throw InvalidInput(what + ": " + field + " must be positive and finite, got " + num(x));
-  }
+  validateLength(x, what + ": " + field);
 }
 
 // A surface of revolution sampled on rings × azimuths. Rings run top to bottom; a ring of

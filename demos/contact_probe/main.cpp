@@ -23,7 +23,8 @@ constexpr const char* kFooter = R"(INPUT
   (power), V the overlap volume (3D) or area (2D). With "measure": "penetration" (paper
   section 3, sphere and disk pairs only; any other pair is an error) the measure is the
   depth d = r_a + r_b - |x_a - x_b| and the force kn d (linear), kn d^1.5 (hertz) or
-  kn d^(m-1) (power, m >= 2) along the centres; the answer adds "depth". "id" is a string
+  kn d^(m-1) (power, m >= 2) along the centres; the answer adds "depth" (volume and
+  centroid stay the lens's, the contact point is the middle of the depth). "id" is a string
   or a number; when absent the case's 0-based index is used.
   3D BODY: {"shape": "hull", "vertices": [[x,y,z], ...], "position": [x,y,z],
             "orientation": [qx,qy,qz,qw]}
@@ -42,7 +43,8 @@ constexpr const char* kFooter = R"(INPUT
   quaternion in Bullet's order (x, y, z, w) (the angle turns counter-clockwise in 2D).
   position defaults to zero, orientation to identity, angle to 0. A hull is the convex hull
   of at least 4 non-coplanar points; a polygon's vertices must be convex and
-  counter-clockwise. Both bodies of a case are polygons (2D) or neither (3D).
+  counter-clockwise. Both bodies of a case are polygons (2D) or neither (3D). Sizes
+  (radii, half heights, half extents) and coordinates lie within [1e-50, 1e50].
 
 OUTPUT
   JSON Lines on stdout: one object per case, in input order, doubles to full precision.

@@ -109,6 +109,14 @@ double positive(const json& j, const std::string& path) {
   return v;
 }
 
+// A size: positive, and within the range the kernels support (bullet_ext::validateLength).
+double length(const json& j, const std::string& path) {
+  const double v = positive(j, path);
+  if (!(v >= bullet_ext::kMinLength && v <= bullet_ext::kMaxLength))
+    fail(path, "must lie within the supported range [1e-50, 1e50], got " + fmt(v));
+  return v;
+}
+
 Body parseBody(const json& j, const std::string& path, std::vector<std::string>& warnings) {
   if (!j.is_object()) fail(path, "expected a body object with a \"shape\", got " + describe(j));
   const json& shape = requireKey(j, "shape", path, std::string("one of ") + kShapes);
@@ -123,7 +131,7 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
   if (b.shape == "hull" || b.shape == "box" || b.shape == "sphere" || smooth) {
     if (b.shape == "sphere") {
       b.round = true;
-      b.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), path + ".radius");
+      b.radius = length(requireKey(j, "radius", path, "a sphere's radius"), path + ".radius");
       warnUnknownKeys(j, {"shape", "radius", "position", "orientation"}, path, context, warnings);
     } else if (smooth) {
       // Tessellated once, to the body's "tolerance" (relative to its size; 0 or absent: automatic).
@@ -131,15 +139,22 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
       if (b.shape == "ellipsoid") {
         const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"), path + ".radii",
                               "[a, b, c]");
-        for (int i = 0; i < 3; ++i)
-          if (!(r[i] > 0)) fail(path + ".radii[" + std::to_string(i) + "]", "must be positive, got " + fmt(r[i]));
+        for (int i = 0; i < 3; ++i) {
+          const std::string ri = path + ".radii[" + std::to_string(i) + "]";
+          if (!(r[i] > 0)) fail(ri, "must be positive, got " + fmt(r[i]));
+          if (!(r[i] >= bullet_ext::kMinLength && r[i] <= bullet_ext::kMaxLength))
+            fail(ri, "must lie within the supported range [1e-50, 1e50], got " + fmt(r[i]));
+        }
         shapeDef = bullet_ext::ellipsoidShape(r);
         warnUnknownKeys(j, {"shape", "radii", "tolerance", "position", "orientation"}, path, context, warnings);
       } else {
-        const double r = positive(requireKey(j, "radius", path, "the radius"), path + ".radius");
+        const double r = length(requireKey(j, "radius", path, "the radius"), path + ".radius");
         const json& hj = requireKey(j, "half_height", path, "the half height along the local z");
         const double h = number(hj, path + ".half_height");
         if (!(h > 0) && !(b.shape == "capsule" && h == 0)) fail(path + ".half_height", "must be positive, got " + fmt(h));
+        if (h > bullet_ext::kMaxLength || (h > 0 && h < bullet_ext::kMinLength))
+          fail(path + ".half_height",
+               "must lie within the supported range [1e-50, 1e50], got " + fmt(h));
         shapeDef = b.shape == "cylinder" ? bullet_ext::cylinderShape(r, h)
                    : b.shape == "capsule" ? bullet_ext::capsuleShape(r, h)
                                           : bullet_ext::coneShape(r, h);
@@ -149,7 +164,13 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
       bullet_ext::TessellationDef tdef = bullet_ext::defaultTessellationDef();
       if (const json* tj = findKey(j, "tolerance")) tdef.tolerance = number(*tj, path + ".tolerance");
       bullet_ext::validateTessellationDef(tdef, path);
-      b.tessellation = bullet_ext::tessellate(shapeDef, tdef);
+      // What the tessellation refuses (a tolerance that needs too many faces, a shape too thin
+      // to span a volume) is reported against this body.
+      try {
+        b.tessellation = bullet_ext::tessellate(shapeDef, tdef);
+      } catch (const InvalidInput& e) {
+        fail(path, std::string("cannot tessellate this body: ") + e.what());
+      }
       b.polyhedron = std::move(b.tessellation.polyhedron);
       b.tessellated = true;
     } else if (b.shape == "hull") {
@@ -186,7 +207,7 @@ Body parseBody(const json& j, const std::string& path, std::vector<std::string>&
     b.planar = true;
     if (b.shape == "disk") {
       b.round = true;
-      b.radius = positive(requireKey(j, "radius", path, "a disk's radius"), path + ".radius");
+      b.radius = length(requireKey(j, "radius", path, "a disk's radius"), path + ".radius");
     } else {
       const std::string vpath = path + ".vertices";
       const auto pts =
@@ -278,13 +299,17 @@ void answer3(const Body& a, const Body& b, const Model& m, ojson& r, std::vector
   const bool pushes = c.active && !c.contained;
   const bool line = pushes && c.hasPoint;
   if (m.penetration) {
-    // The measure is the depth; the volume is still the lens's.
-    r["volume"] = clean(bullet_ext::computeOverlapSphereSphere(a.radius, b.radius, b.X_WB.p - a.X_WB.p).volume);
+    // The measure is the depth; the volume and centroid are still the lens's. Regression: the
+    // centroid was the penetration model's contact point.
+    const bullet_ext::Overlap3 lens =
+        bullet_ext::computeOverlapSphereSphere(a.radius, b.radius, b.X_WB.p - a.X_WB.p);
+    r["volume"] = clean(lens.volume);
     r["depth"] = c.active ? clean(c.volume) : 0.0;
+    r["centroid"] = lens.overlapping ? array(Vec3(a.X_WB.p + lens.p_AC_A)) : ojson(nullptr);
   } else {
     r["volume"] = c.active ? clean(c.volume) : 0.0;
+    r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   }
-  r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   r["force_on_a"] = pushes ? array(c.force_on_A) : zeros(3);
   r["torque_on_a"] = pushes ? array(c.torque_on_A) : zeros(3);
   r["contact_point"] = line ? array(c.point) : ojson(nullptr);
@@ -303,12 +328,15 @@ void answer2(const Body& a, const Body& b, const Model& m, ojson& r, std::vector
   const bool pushes = c.active && !c.contained;
   const bool line = pushes && c.hasPoint;
   if (m.penetration) {
-    r["area"] = clean(bullet_ext::computeOverlapDiskDisk(a.radius, b.radius, b.X_WB2.p - a.X_WB2.p).area);
+    const bullet_ext::Overlap2 lens =
+        bullet_ext::computeOverlapDiskDisk(a.radius, b.radius, b.X_WB2.p - a.X_WB2.p);
+    r["area"] = clean(lens.area);
     r["depth"] = c.active ? clean(c.area) : 0.0;
+    r["centroid"] = lens.overlapping ? array(Vec2(a.X_WB2.p + lens.p_AC_A)) : ojson(nullptr);
   } else {
     r["area"] = c.active ? clean(c.area) : 0.0;
+    r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   }
-  r["centroid"] = c.active ? array(c.centroid) : ojson(nullptr);
   r["force_on_a"] = pushes ? array(c.force_on_A) : zeros(2);
   r["torque_on_a"] = pushes ? clean(c.torque_on_A) : 0.0;
   r["contact_point"] = line ? array(c.point) : ojson(nullptr);

@@ -98,14 +98,19 @@ OUTPUT
   step*dt); potential_gravity = -sum m g·x; total = kinetic + potentials + dissipated.
   p is the total linear momentum, L the angular momentum about the world origin (orbital
   and spin). volume and penetration: energies, contacts (active pairs), overlap ratio and
-  critical_dt come from the contact world's ledger. bullet: kinetic and potential_gravity
+  critical_dt come from the contact world's ledger (in a row without contact critical_dt
+  is 0, "none"; the overlap ratio is 0 for the penetration methods and bullet, which
+  compute no overlap volume: the summary gives null for both). bullet: kinetic and potential_gravity
   are computed here, potential_contact = dissipated = 0 (Bullet reports none: its losses
   show in total), contacts = manifolds with points.
   stdout: the last line is a JSON summary: {"method", "dimension", "steps", "dt",
   "substeps", "sim_time", "wall_seconds", "cpu_seconds", "steps_per_second", "energy_initial",
   "energy_final", "max_rel_energy_error" (max |total - initial| / |initial| over every
-  step), "critical_dt" (the smallest seen; null without contact or for bullet),
-  "max_overlap_ratio", "max_contacts", "status", "warnings": [...],
+  step; null when the initial energy is 0), "max_abs_energy_error" (max |total - initial|,
+  J), "critical_dt" (the smallest seen; null without contact or for bullet),
+  "max_overlap_ratio" (largest V / min(V_A, V_B) of volume-model pairs; null for the
+  penetration methods and bullet, which compute no overlap volume), "max_contacts",
+  "status", "warnings": [...],
   "bodies": [{"id", "position", "orientation", "linear_velocity", "angular_velocity",
   "static", "angle" (2D)}]} at the end. Numbers that are not finite are null.
   warnings: the scene's (unknown keys, ...), the contact world's, "dt X exceeds F × the

@@ -128,6 +128,16 @@ SolidMoments pieceMoments(const Piece& p) {
   return {};
 }
 
+// The same, with what the tessellation refuses (a shape too thin to span a volume) reported
+// against the body at `path`.
+SolidMoments pieceMoments(const Piece& p, const std::string& path) {
+  try {
+    return pieceMoments(p);
+  } catch (const bullet_ext::InvalidInput& e) {
+    throw bullet_ext::InvalidInput(path + ": cannot tessellate this body: " + e.what());
+  }
+}
+
 using Row = SeriesRow;
 
 const char* kCsvHeader =
@@ -225,7 +235,7 @@ class Runner {
   bool m_pending = false;  // a row whose momenta were taken in the pre-tick
   Row m_row;
   bool m_haveE0 = false;
-  double m_E0 = 0, m_maxErr = 0, m_lastE = kNaN;
+  double m_E0 = 0, m_maxAbsErr = 0, m_lastE = kNaN;
   double m_minCritical = 0;  // smallest critical step seen (0: none)
   double m_worstRatio = 0;   // largest dt / critical step among the steps that warn
   double m_worstCritical = 0;
@@ -337,9 +347,12 @@ void Runner::addBody(const BodySpec& spec) {
     shape = own(terrain);
     b.X_UC = Pose3(Mat3::Identity(), Vec3(0, 0, 0.5 * (*lo + *hi)));
   } else if (spec.shape == BodySpec::Shape::Compound) {
-    SolidMoments all = transformed(pieceMoments(spec.pieces[0]), spec.pieces[0].X_UP);
-    for (std::size_t i = 1; i < spec.pieces.size(); ++i)
-      all = combined(all, transformed(pieceMoments(spec.pieces[i]), spec.pieces[i].X_UP));
+    const auto moments = [&](std::size_t i) {
+      const std::string childPath = spec.path + ".children[" + std::to_string(i) + "]";
+      return transformed(pieceMoments(spec.pieces[i], childPath), spec.pieces[i].X_UP);
+    };
+    SolidMoments all = moments(0);
+    for (std::size_t i = 1; i < spec.pieces.size(); ++i) all = combined(all, moments(i));
     if (b.dynamic) {
       const PrincipalFrame f = principalFrame(all, spec.mass);
       b.X_UC = f.X_UC;
@@ -363,7 +376,7 @@ void Runner::addBody(const BodySpec& spec) {
                (piece.kind == Piece::Kind::Sphere || piece.kind == Piece::Kind::Smooth)) {
       // Spheres, bodies of revolution about z and ellipsoids: the body's own axes are
       // principal; only the centre of mass may lie off the origin (a cone's, at z = -h/2).
-      const SolidMoments m = pieceMoments(piece);
+      const SolidMoments m = pieceMoments(piece, spec.path);
       const Mat3 J = inertiaTensor(m, spec.mass);
       const double size = piece.kind == Piece::Kind::Sphere
                               ? piece.radius
@@ -556,8 +569,7 @@ void Runner::track(double E) {
     m_haveE0 = true;
     m_E0 = E;
   }
-  const double scale = m_E0 != 0 ? std::abs(m_E0) : 1.0;
-  m_maxErr = std::max(m_maxErr, std::abs(E - m_E0) / scale);
+  m_maxAbsErr = std::max(m_maxAbsErr, std::abs(E - m_E0));
 }
 
 void Runner::writeRow(Row r) {
@@ -778,6 +790,10 @@ RunResult Runner::run() {
         fmt(m_maxOverlap, 3) + " of the smaller body's volume (above " + fmt(kDeepOverlapRatio) +
         "): contacts this deep are outside the small-overlap regime; stiffen the contact (kn)");
   }
+  if (m_haveE0 && m_E0 == 0) {
+    warnings.push_back("the initial energy is 0 J: max_rel_energy_error is not defined (null); "
+                       "max_abs_energy_error is " + fmt(m_maxAbsErr) + " J");
+  }
   if (m_blewUp) warnings.push_back(m_blowUpWarning);
   if (m_csv.is_open() && !m_csv) warnings.push_back("--out " + m_opt.csvPath + ": writing failed");
 
@@ -794,9 +810,13 @@ RunResult Runner::run() {
   s["steps_per_second"] = wall > 0 ? number(static_cast<double>(m_done) / wall) : ojson(nullptr);
   s["energy_initial"] = m_haveE0 ? number(m_E0) : ojson(nullptr);
   s["energy_final"] = number(m_lastE);
-  s["max_rel_energy_error"] = m_haveE0 ? number(m_maxErr) : ojson(nullptr);
+  s["max_rel_energy_error"] =
+      m_haveE0 && m_E0 != 0 ? number(m_maxAbsErr / std::abs(m_E0)) : ojson(nullptr);
+  s["max_abs_energy_error"] = m_haveE0 ? number(m_maxAbsErr) : ojson(nullptr);
   s["critical_dt"] = m_minCritical > 0 ? number(m_minCritical) : ojson(nullptr);
-  s["max_overlap_ratio"] = penalty() ? number(m_maxOverlap) : ojson(nullptr);
+  // Measured for volume-model pairs only: the penetration methods compute no overlap volume.
+  s["max_overlap_ratio"] =
+      m_scene.contact.method == Method::Volume ? number(m_maxOverlap) : ojson(nullptr);
   s["max_contacts"] = m_maxContacts;
   s["status"] = m_blewUp ? "blew_up" : "ok";
   s["out"] = m_opt.csvPath.empty() ? ojson(nullptr) : ojson(m_opt.csvPath);

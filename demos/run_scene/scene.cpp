@@ -47,6 +47,14 @@ double positive(const json& j, const std::string& path, const std::string& unit)
   return v;
 }
 
+// A size in metres, within the range the kernels support (bullet_ext::validateLength).
+double length(const json& j, const std::string& path) {
+  const double v = positive(j, path, " (metres)");
+  if (!(v >= bullet_ext::kMinLength && v <= bullet_ext::kMaxLength))
+    fail(path, "expected a size within the supported range [1e-50, 1e50] metres, got " + show(j));
+  return v;
+}
+
 double nonNegative(const json& j, const std::string& path, const std::string& what) {
   const double v = number(j, path, what);
   if (!(v >= 0)) fail(path, "expected " + what + ", got " + show(j));
@@ -170,21 +178,20 @@ Piece roundPiece(const json& j, const std::string& path, const std::string& shap
   Piece p;
   if (shape == "sphere") {
     p.kind = Piece::Kind::Sphere;
-    p.radius = positive(requireKey(j, "radius", path, "a sphere's radius"), join(path, "radius"),
-                        " (metres)");
+    p.radius = length(requireKey(j, "radius", path, "a sphere's radius"), join(path, "radius"));
     return p;
   }
   p.kind = Piece::Kind::Smooth;
   if (shape == "ellipsoid") {
-    const Vec3 r = vec<3>(requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]"),
-                          join(path, "radii"), "[a, b, c]", true);
+    const json& rj = requireKey(j, "radii", path, "an ellipsoid's radii [a, b, c]");
+    const Vec3 r = vec<3>(rj, join(path, "radii"), "[a, b, c]", true);
+    for (std::size_t i = 0; i < 3; ++i) length(rj[i], index(join(path, "radii"), i));
     p.smooth = bullet_ext::ellipsoidShape(r);
   } else {
-    const double r =
-        positive(requireKey(j, "radius", path, "the radius"), join(path, "radius"), " (metres)");
+    const double r = length(requireKey(j, "radius", path, "the radius"), join(path, "radius"));
     const double h =
-        positive(requireKey(j, "half_height", path, "the half height along the body's z"),
-                 join(path, "half_height"), " (metres)");
+        length(requireKey(j, "half_height", path, "the half height along the body's z"),
+               join(path, "half_height"));
     p.smooth = shape == "cylinder"  ? bullet_ext::cylinderShape(r, h)
                : shape == "capsule" ? bullet_ext::capsuleShape(r, h)
                                     : bullet_ext::coneShape(r, h);

@@ -25,6 +25,15 @@ class InvalidInput : public std::invalid_argument {
   explicit InvalidInput(const std::string& what) : std::invalid_argument(what) {}
 };
 
+// The sizes and coordinates the kernels support: volumes are cubes of sizes and forces
+// products of volumes and areas, and within this range they stay finite and normal.
+inline constexpr double kMaxLength = 1e50;
+inline constexpr double kMinLength = 1e-50;
+
+// Throws InvalidInput ("<what> must be a positive, finite length within [1e-50, 1e50], got x")
+// unless kMinLength <= x <= kMaxLength.
+void validateLength(double x, const std::string& what);
+
 // 2D cross product: the z component of (a, 0) x (b, 0).
 inline double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
 

@@ -1,7 +1,8 @@
 // Convex polygons in their own body frame: the 2D shape the overlap kernel reads.
 //
 // Preconditions of makePolygon (each violation throws InvalidInput naming the input):
-//   1. every coordinate is finite;
+//   1. every coordinate is finite, |x| ≤ 1e50, and the extent is at least 1e-50 (kMaxLength,
+//      kMinLength);
 //   2. at least 3 vertices, counter-clockwise, strictly convex up to collinear vertices,
 //      which are removed (relative tolerance 1e-12 of the size);
 //   3. positive area;

@@ -28,8 +28,8 @@
 //   3. A sphere centre exactly on a face plane or an edge line of a polyhedron is handled by
 //      the limit of the formulas (no special case; the tests cover it).
 //
-// Preconditions: radii positive and finite (validateRadius throws InvalidInput naming the
-// input; the kernels themselves never throw and never allocate).
+// Preconditions: radii within [1e-50, 1e50], the range of polyhedra (validateRadius throws
+// InvalidInput naming the input; the kernels themselves never throw and never allocate).
 #pragma once
 
 #include <bullet_ext/contact.h>
@@ -38,7 +38,8 @@
 
 namespace bullet_ext {
 
-// Throws InvalidInput when r is not positive and finite; `what` names the input.
+// Throws InvalidInput when r is not a length within [1e-50, 1e50] (validateLength); `what`
+// names the input.
 void validateRadius(double r, const std::string& what);
 
 // ---------------------------------------------------------------------------------------

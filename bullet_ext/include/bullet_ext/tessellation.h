@@ -60,9 +60,9 @@
 // Edge cases:
 //   1. A tolerance that needs more vertices, faces or face vertices than polyhedron.h allows
 //      throws InvalidInput naming the tolerance and the shape.
-//   2. Every size must be positive and finite (halfHeight may be 0 for a capsule, which is
-//      then a sphere); tolerance in [0, 0.5), expectedDepth in (0, 0.5]. Violations throw
-//      InvalidInput naming the field.
+//   2. Every size must lie within [1e-50, 1e50] (validateLength; halfHeight may be 0 for a
+//      capsule, which is then a sphere); tolerance in [0, 0.5), expectedDepth in (0, 0.5].
+//      Violations throw InvalidInput naming the field.
 #pragma once
 
 #include <bullet_ext/polyhedron.h>
