@@ -247,6 +247,41 @@ TEST(Restitution, DampingNeverAttracts) {
   EXPECT_EQ(dampingRatioForRestitution(1.0), 0.0);
 }
 
+// q < 1 takes the linear law both ways, and bad arguments are refused. Regression:
+// restitutionForDampingRatio(ζ, 0) was 1 and (ζ, 0.5) was 0, so a round trip from e = 0.5
+// failed; dampingRatioForRestitution(NaN) was 3.9e-31 and (2) was 0, without an error.
+TEST(Restitution, ForceExponentsBelowOneTakeTheLinearLaw) {
+  for (const double q : {0.0, 0.5, 1.0}) {
+    for (const double e : {0.2, 0.5, 0.8}) {
+      const double zeta = dampingRatioForRestitution(e, q);
+      EXPECT_NEAR(zeta, dampingRatioForRestitution(e), 1e-15) << q;
+      EXPECT_NEAR(restitutionForDampingRatio(zeta, q), e, 1e-9) << "q " << q << " e " << e;
+    }
+  }
+  // q > 1: the integrated law, its own inverse to the bisection's accuracy.
+  EXPECT_NEAR(restitutionForDampingRatio(dampingRatioForRestitution(0.5, 2.0), 2.0), 0.5, 1e-6);
+  for (const double e : {double(NAN), -0.5, 2.0}) EXPECT_THROW(dampingRatioForRestitution(e), InvalidInput) << e;
+  EXPECT_THROW(dampingRatioForRestitution(0.5, -1.0), InvalidInput);
+  EXPECT_THROW(dampingRatioForRestitution(0.5, NAN), InvalidInput);
+  EXPECT_THROW(restitutionForDampingRatio(-0.1), InvalidInput);
+  EXPECT_THROW(restitutionForDampingRatio(NAN, 2.0), InvalidInput);
+}
+
+// Unset (negative) values take the other material's. Regression: ({-1, -1}, {0.5, 0.5})
+// combined to {0, -1}.
+TEST(Restitution, CombinedMaterialsKeepSetValues) {
+  const Material unset, set{0.5, 0.25}, other{0.125, 0.75};
+  const Material a = combineMaterials(unset, set), b = combineMaterials(set, unset);
+  EXPECT_EQ(a.friction, 0.5);
+  EXPECT_EQ(a.restitution, 0.25);
+  EXPECT_EQ(b.friction, 0.5);
+  EXPECT_EQ(b.restitution, 0.25);
+  const Material both = combineMaterials(set, other);
+  EXPECT_DOUBLE_EQ(both.friction, 0.25);
+  EXPECT_EQ(both.restitution, 0.25);
+  EXPECT_LT(combineMaterials(unset, unset).friction, 0.0);
+}
+
 // e = 1: a box bouncing on a plane under gravity keeps its energy within 1 % for 100 bounces
 // (measured in flight, where the total is kinetic + gravitational exactly). A flat landing
 // is unstable in tilt (the uniform pressure of a face contact has no restoring moment, see

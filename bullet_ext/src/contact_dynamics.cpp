@@ -26,7 +26,7 @@ PairWrench dissipativeWrench(const Contact3& c, double k, const BodyMotion& A, c
   if (!c.hasPoint) return out;
   const Vec3& n = c.normal;
   const Vec3& x = c.point;
-  const double invMassSum = A.invMass + B.invMass;
+  const double invMassSum = invMassAlong(A, n) + invMassAlong(B, n);
   const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
   const double S = c.areaVector;
 

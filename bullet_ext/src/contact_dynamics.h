@@ -36,7 +36,15 @@ struct BodyMotion {
   Vec3 v = Vec3::Zero();
   Vec3 w = Vec3::Zero();
   double invMass = 0.0;
+  Vec3 linearFactor = Vec3::Ones();  // Bullet's per-axis factor on the force (world axes)
 };
+
+// The inverse mass the body shows along unit n: a force f n changes its velocity by
+// invMass (lf ∘ n) f, whose part along n is invMass Σ lf_i n_i² f. Regression: the factor was
+// ignored, so a body held by a zero factor damped as a free one and rebounds came out high.
+inline double invMassAlong(const BodyMotion& m, const Vec3& n) {
+  return m.invMass * m.linearFactor.dot(n.cwiseProduct(n));
+}
 
 struct DissipationParams {
   double zeta = 0.0;      // normal damping ratio

@@ -8,6 +8,11 @@
 
 namespace bullet_ext {
 
+void PaddedBroadphase::calculateOverlappingPairs(btDispatcher* dispatcher) {
+  m_world->checkSolver();
+  m_inner->calculateOverlappingPairs(dispatcher);
+}
+
 btScalar PaddedBroadphase::reach(const void* userPtr) const {
   const auto* body = static_cast<const btCollisionObject*>(userPtr);
   return body ? btScalar(m_world->broadphaseReach(body)) : btScalar(0);

@@ -56,9 +56,8 @@ class PaddedBroadphase : public btBroadphaseInterface {
                 btBroadphaseAabbCallback& callback) override {
     m_inner->aabbTest(aabbMin, aabbMax, callback);
   }
-  void calculateOverlappingPairs(btDispatcher* dispatcher) override {
-    m_inner->calculateOverlappingPairs(dispatcher);
-  }
+  // Once per step: also the world's check of its solver (ContactWorldImpl::checkSolver).
+  void calculateOverlappingPairs(btDispatcher* dispatcher) override;
   btOverlappingPairCache* getOverlappingPairCache() override {
     return m_inner->getOverlappingPairCache();
   }

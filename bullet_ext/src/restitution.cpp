@@ -16,10 +16,30 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace bullet_ext {
 namespace {
 constexpr double kMaxDampingRatio = 0.999;
+
+std::string text(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
+void requireDampingRatio(double zeta) {
+  if (!(zeta >= 0.0) || !std::isfinite(zeta))
+    throw InvalidInput("the damping ratio zeta must be finite and at least 0, got " + text(zeta));
+}
+
+// q < 1 gets the linear law (world.h).
+double forceExponent(double q) {
+  if (!(q >= 0.0) || !std::isfinite(q))
+    throw InvalidInput("the force exponent q must be finite and at least 0, got " + text(q));
+  return std::max(q, 1.0);
+}
 
 double restitutionPowerLaw(double zeta, double q) {
   // The impact speed is 1 and the scaled contact lasts about π for q = 1; step it finely.
@@ -43,23 +63,29 @@ double restitutionPowerLaw(double zeta, double q) {
 }  // namespace
 
 double restitutionForDampingRatio(double zeta) {
-  zeta = std::clamp(zeta, 0.0, kMaxDampingRatio);
+  requireDampingRatio(zeta);
+  zeta = std::min(zeta, kMaxDampingRatio);
   const double wd = std::sqrt(1.0 - zeta * zeta);
   const double theta = M_PI - std::atan2(2 * zeta * wd, 1 - 2 * zeta * zeta);
   return -std::exp(-zeta * theta / wd) * (std::cos(theta) - zeta / wd * std::sin(theta));
 }
 
+// For q < 1 the stiffness q K d^{q-1}, and with it the dashpot, is unbounded at contact onset
+// (Hertz faces: q = 1/2; linear: q = 0): the scaled problem has no resolved solution, and
+// those potentials get the linear law, both ways. Regression: restitutionForDampingRatio
+// integrated q < 1 as given (1 for q = 0, 0 for q = 1/2), so a round trip failed.
 double restitutionForDampingRatio(double zeta, double q) {
+  requireDampingRatio(zeta);
+  q = forceExponent(q);
   if (q == 1.0) return restitutionForDampingRatio(zeta);
-  return restitutionPowerLaw(std::clamp(zeta, 0.0, kMaxDampingRatio), q);
+  return restitutionPowerLaw(std::min(zeta, kMaxDampingRatio), q);
 }
 
 double dampingRatioForRestitution(double e, double q) {
-  if (e >= 1.0) return 0.0;
-  // For q < 1 the stiffness q K d^{q-1}, and with it the dashpot, is unbounded at contact onset
-  // (Hertz faces: q = 1/2; linear: q = 0): the scaled problem has no resolved solution, and
-  // those potentials get the linear law.
-  if (q < 1.0) q = 1.0;
+  if (!(e >= 0.0 && e <= 1.0))
+    throw InvalidInput("the restitution e must lie in [0, 1], got " + text(e));
+  q = forceExponent(q);
+  if (e == 1.0) return 0.0;
   double lo = 0.0, hi = kMaxDampingRatio;
   if (e <= restitutionForDampingRatio(hi, q)) return hi;
   for (int i = 0; i < (q == 1.0 ? 100 : 40); ++i) {

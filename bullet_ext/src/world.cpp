@@ -23,6 +23,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
+#include <set>
 #include <sstream>
 
 #include "compound_algorithm.h"
@@ -41,6 +43,25 @@ struct SolverOwnership : btDiscreteDynamicsWorld {
 };
 bool& ownsSolver(btDiscreteDynamicsWorld& w) {
   return w.*(&SolverOwnership::m_ownsConstraintSolver);
+}
+
+// The dispatcher's create function of a pair of shape types, as registered (the collision
+// configuration's default, or whatever the application registered since): install keeps the
+// ones it replaces, hands them the pairs it does not take, and puts them back.
+struct DispatchTable : btCollisionDispatcher {
+  using btCollisionDispatcher::m_doubleDispatchContactPoints;
+};
+btCollisionAlgorithmCreateFunc* registeredCreateFunc(btCollisionDispatcher& d, int a, int b) {
+  return (d.*(&DispatchTable::m_doubleDispatchContactPoints))[a][b];
+}
+
+// The worlds with volume contact installed (install refuses a second one whatever the world's
+// solver has become since).
+std::mutex gInstalledMutex;
+std::set<const btDiscreteDynamicsWorld*> gInstalled;
+
+void requireBody(const btCollisionObject* body, const char* call) {
+  if (body == nullptr) throw InvalidInput(std::string(call) + ": the body is null");
 }
 
 // The shape types the volume model handles, and which of them are planar.
@@ -300,9 +321,14 @@ WorldContactDef defaultWorldContactDef() {
 }
 
 Material combineMaterials(const Material& a, const Material& b) {
+  // An unset value (negative) takes the other's; both unset stay unset.
+  const auto pick = [](double x, double y) { return x < 0 ? y : y < 0 ? x : -1.0; };
   Material m;
-  m.friction = std::sqrt(std::max(a.friction, 0.0) * std::max(b.friction, 0.0));
-  m.restitution = std::min(a.restitution, b.restitution);
+  m.friction = a.friction >= 0 && b.friction >= 0 ? std::sqrt(a.friction * b.friction)
+                                                  : pick(a.friction, b.friction);
+  m.restitution = a.restitution >= 0 && b.restitution >= 0
+                      ? std::min(a.restitution, b.restitution)
+                      : pick(a.restitution, b.restitution);
   return m;
 }
 
@@ -341,6 +367,21 @@ void validateWorldContactDef(const WorldContactDef& d) {
   if (!(d.refinementGap >= 0.0) || !std::isfinite(d.refinementGap)) {
     throw InvalidInput("def.refinementGap must be finite and not negative (0: automatic), got " +
                        num(d.refinementGap));
+  }
+  if (static_cast<int>(d.method) < 0 || d.method > ContactMethod::Penetration)
+    throw InvalidInput("def.method is not a ContactMethod: " + std::to_string(static_cast<int>(d.method)));
+  if (static_cast<int>(d.selection) < 0 || d.selection > PairSelection::Filter) {
+    throw InvalidInput("def.selection is not a PairSelection: " +
+                       std::to_string(static_cast<int>(d.selection)));
+  }
+  if (static_cast<int>(d.sphereModel) < 0 || d.sphereModel > SphereModel::Penetration) {
+    throw InvalidInput("def.sphereModel is not a SphereModel: " +
+                       std::to_string(static_cast<int>(d.sphereModel)));
+  }
+  if (static_cast<int>(d.penetrationDetector) < 0 ||
+      d.penetrationDetector > PenetrationDetector::Mpr) {
+    throw InvalidInput("def.penetrationDetector is not a PenetrationDetector: " +
+                       std::to_string(static_cast<int>(d.penetrationDetector)));
   }
   if (d.selection == PairSelection::Filter && !d.filter) {
     throw InvalidInput("def.selection is Filter but def.filter is empty");
@@ -451,6 +492,14 @@ double ContactWorldImpl::gapShare(const ShapeEntry& e) const {
   return m_def.refinementGap > 0 ? m_def.refinementGap * e.polyhedron.size : 4.0 * e.tolerance;
 }
 
+void ContactWorldImpl::checkSolver() {
+  if (m_stageSolver != nullptr && m_world.getConstraintSolver() != m_stageSolver) {
+    warn("the world's constraint solver was replaced after install: the volume contact forces "
+         "are not applied (replace the solver before install, or destroy the handle, replace it "
+         "and install again)");
+  }
+}
+
 void ContactWorldImpl::refreshAabbs() {
   const btCollisionObjectArray& objs = m_world.getCollisionObjectArray();
   for (int i = 0; i < objs.size(); ++i)
@@ -493,6 +542,7 @@ bool ContactWorldImpl::selects(const btCollisionObject* a, const btCollisionObje
 }
 
 btCollisionAlgorithmCreateFunc* ContactWorldImpl::defaultCreateFunc(int t0, int t1) const {
+  if (btCollisionAlgorithmCreateFunc* f = m_previousFunc[t0][t1]) return f;
   auto* dispatcher = static_cast<btCollisionDispatcher*>(m_world.getDispatcher());
   return dispatcher->getCollisionConfiguration()->getCollisionAlgorithmCreateFunc(t0, t1);
 }
@@ -502,7 +552,14 @@ bool ContactWorldImpl::takesPair(const btCollisionAlgorithmConstructionInfo& ci,
                                  const btCollisionObjectWrapper* w1) const {
   const btCollisionObject* o0 = w0->getCollisionObject();
   const btCollisionObject* o1 = w1->getCollisionObject();
-  return selects(o0, o1) && pairModel(o0, o1) != BodyModel::Bullet &&
+  // Rigid bodies and plain collision objects only: the force stage writes into btRigidBody,
+  // so multibody links, soft bodies and ghosts keep Bullet's algorithms. Regression: a
+  // multibody link's pairs were taken, and it fell through the floor.
+  const auto rigid = [](const btCollisionObject* o) {
+    const int t = o->getInternalType();
+    return t == btCollisionObject::CO_RIGID_BODY || t == btCollisionObject::CO_COLLISION_OBJECT;
+  };
+  return rigid(o0) && rigid(o1) && selects(o0, o1) && pairModel(o0, o1) != BodyModel::Bullet &&
          ci.m_dispatcher1->needsResponse(o0, o1);
 }
 
@@ -549,6 +606,8 @@ void ContactWorldImpl::record(const PairRecord& r) {
   }
   s->recordedStep = m_ledger.step;
   s->recordIndex = static_cast<int>(m_records.size());
+  s->bodyA = r.bodyA;
+  s->bodyB = r.bodyB;
   m_records.push_back(r);
 }
 
@@ -821,6 +880,7 @@ bool ContactWorldImpl::patchShapes(PairSlot* slot, const ShapeEntry*& sa, const 
 }
 
 void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material& m) {
+  requireBody(body, "setMaterial");
   if (!(m.friction < 0 || std::isfinite(m.friction)))
     throw InvalidInput("material.friction must be finite");
   if (m.restitution > 1.0 || !(m.restitution < 0 || std::isfinite(m.restitution))) {
@@ -831,6 +891,7 @@ void ContactWorldImpl::setMaterial(const btCollisionObject* body, const Material
 }
 
 void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enabled) {
+  requireBody(body, "setVolumeContact");
   m_flags[body] = enabled;
   m_aabbsStale = true;  // its broadphase padding (broadphaseReach)
   // Existing pairs of this body get their algorithm again from the create functions.
@@ -842,6 +903,11 @@ void ContactWorldImpl::setVolumeContact(const btCollisionObject* body, bool enab
 }
 
 void ContactWorldImpl::setBodyModel(const btCollisionObject* body, BodyModel model) {
+  requireBody(body, "setBodyModel");
+  if (static_cast<int>(model) < 0 || model > BodyModel::Bullet) {
+    throw InvalidInput("setBodyModel: not a BodyModel: " +
+                       std::to_string(static_cast<int>(model)));
+  }
   if (model == BodyModel::Default) {
     m_models.erase(body);
   } else {
@@ -964,8 +1030,19 @@ BodyMotion motionOf(const btCollisionObject* o) {
     m.v = toEigen(b->getLinearVelocity());
     m.w = toEigen(b->getAngularVelocity());
     m.invMass = b->getInvMass();
+    m.linearFactor = toEigen(b->getLinearFactor());
   }
   return m;
+}
+bool finiteMotion(const btCollisionObject* o) {
+  const btTransform& X = o->getWorldTransform();
+  bool ok = toEigen(X.getOrigin()).allFinite();
+  for (int i = 0; i < 3; ++i) ok = ok && toEigen(X.getBasis()[i]).allFinite();
+  if (const btRigidBody* b = btRigidBody::upcast(o)) {
+    ok = ok && toEigen(b->getLinearVelocity()).allFinite() &&
+         toEigen(b->getAngularVelocity()).allFinite();
+  }
+  return ok;
 }
 Pose2 planarPose(const btTransform& X) {
   const btMatrix3x3& R = X.getBasis();
@@ -1133,7 +1210,7 @@ void ContactWorldImpl::pairVolume(const PairRecord& r, const Contact3& c, double
   slot.energy = c.energy + w.springEnergy;
   m_dissipatedFriction -= w.springEnergyChange;
   m_ledger.maxOverlapRatio = std::max(m_ledger.maxOverlapRatio, c.volume / minVolume);
-  const double invMassSum = mA.invMass + mB.invMass;
+  const double invMassSum = invMassAlong(mA, c.normal) + invMassAlong(mB, c.normal);
   m_ledger.maxStiffnessPerMass = std::max(m_ledger.maxStiffnessPerMass, k * invMassSum);
   if (c.contained) {
     ++m_ledger.containedPairs;
@@ -1155,7 +1232,10 @@ void ContactWorldImpl::pairPenetration(const PairRecord& r) {
   const btPersistentManifold& m = *slot.manifold;
   const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
   const bool aIsBody0 = m.getBody0() == r.bodyA;
-  const double invMassSum = mA.invMass + mB.invMass;
+  // Along the manifold's normal (its points share one, up to the detector's round-off).
+  const Vec3 n0 = m.getNumContacts() > 0 ? toEigen(m.getContactPoint(0).m_normalWorldOnB)
+                                         : Vec3::UnitZ();
+  const double invMassSum = invMassAlong(mA, n0) + invMassAlong(mB, n0);
   // The points share the pair's mass: each dashpot is sized for m_eff / N, so that N of them
   // in parallel damp the pair as one contact of N times the stiffness would.
   const double skin = r.shapeA->skin + r.shapeB->skin;
@@ -1189,7 +1269,7 @@ void ContactWorldImpl::penetrationPoint(const PairRecord& r, const BodyMotion& m
                                         const BodyMotion& mB, double mEff, const Vec3& x,
                                         const Vec3& n, double d) {
   PairSlot& slot = *r.slot;
-  const double invMassSum = mA.invMass + mB.invMass;
+  const double invMassSum = invMassAlong(mA, n) + invMassAlong(mB, n);
   const double kn = m_def.penetrationKn, beta = m_def.penetrationExponent;
   const double Fn0 = kn * std::pow(d, beta);
   const double k = kn * beta * std::pow(d, beta - 1.0);
@@ -1279,7 +1359,7 @@ void ContactWorldImpl::pairPenetrationMpr(const PairRecord& r, const Contact3& c
   }
   resolveMaterial(r);
   const BodyMotion mA = motionOf(r.bodyA), mB = motionOf(r.bodyB);
-  const double invMassSum = mA.invMass + mB.invMass;
+  const double invMassSum = invMassAlong(mA, c.normal) + invMassAlong(mB, c.normal);
   const double mEff = invMassSum > 0 ? 1.0 / invMassSum : 0.0;
   slot.energy = 0.0;
   penetrationPoint(r, mA, mB, mEff, c.point, c.normal, c.volume);
@@ -1322,6 +1402,20 @@ void ContactWorldImpl::computeAndApply() {
   }
   m_accum.clear();
   m_taken.clear();
+  // A body with a non-finite pose or velocity (the application's) would spread NaN to its
+  // partners and into the ledger's sums for good: its pairs are skipped and the body named.
+  // Regression: a box given a NaN velocity made its neighbour's state NaN within 5 steps.
+  for (PairRecord& r : m_records) {
+    if (!r.slot) continue;
+    for (const btCollisionObject* o : {r.bodyA, r.bodyB}) {
+      if (finiteMotion(o)) continue;
+      warn("collision object " + std::to_string(o->getWorldArrayIndex()) +
+           " has a non-finite position, orientation or velocity: its contacts are skipped");
+      r.slot->energy = 0.0;
+      r.slot = nullptr;
+      break;
+    }
+  }
   // The overlaps first, in parallel when there are enough of them; then, in record order,
   // everything that touches shared state (deterministic whatever the thread count).
   const int n = static_cast<int>(m_records.size());
@@ -1345,7 +1439,12 @@ void ContactWorldImpl::computeAndApply() {
     addWrench(r.bodyA, c.force_on_A, c.torque_on_A);
     addWrench(r.bodyB, -c.force_on_A, -c.torque_on_A - (oA - oB).cross(c.force_on_A));
   }
-  for (Accum& a : m_accum) a.accel = (toEigen(a.savedForce) + a.F) * a.body->getInvMass();
+  // Bullet scales a force by the body's linear factor as it accumulates it (savedForce already
+  // carries it).
+  for (Accum& a : m_accum) {
+    const Vec3 F = toEigen(a.body->getLinearFactor()).cwiseProduct(a.F);
+    a.accel = (toEigen(a.savedForce) + F) * a.body->getInvMass();
+  }
   for (int i = 0; i < n; ++i) {
     const PairRecord& r = m_records[i];
     if (!r.slot) continue;
@@ -1357,8 +1456,15 @@ void ContactWorldImpl::computeAndApply() {
       pairVolume(r, m_contacts[i], m_minVolumes[i]);
     }
   }
-  for (const PairSlot& slot : m_slotStore)
-    if (slot.live) m_ledger.potentialContact += slot.energy;
+  for (PairSlot& slot : m_slotStore) {
+    if (!slot.live) continue;
+    // Not dispatched this step although a body is awake: no longer a contact (PairSlot).
+    // Regression: a pair whose collision a fixed constraint disabled kept its energy.
+    if (slot.recordedStep != m_ledger.step && slot.bodyA &&
+        (slot.bodyA->isActive() || slot.bodyB->isActive()))
+      slot.energy = 0.0;
+    m_ledger.potentialContact += slot.energy;
+  }
   // The ledger describes the start of this step: the dashpots' work through the last step,
   // and the springs as they stand now (their change this step is this step's state).
   m_ledger.dissipatedDamping = m_dissipatedDamping;
@@ -1435,8 +1541,11 @@ class InstalledWorld : public ContactWorldImpl {
  public:
   InstalledWorld(btDiscreteDynamicsWorld& world, const WorldContactDef& def)
       : ContactWorldImpl(world, def), m_w(world) {
-    if (dynamic_cast<ForceStage*>(world.getConstraintSolver()))
-      throw InvalidInput("install: this world already has volume contact installed");
+    {
+      std::lock_guard<std::mutex> lock(gInstalledMutex);
+      if (gInstalled.count(&world) || dynamic_cast<ForceStage*>(world.getConstraintSolver()))
+        throw InvalidInput("install: this world already has volume contact installed");
+    }
     auto* dispatcher = dynamic_cast<btCollisionDispatcher*>(world.getDispatcher());
     if (!dispatcher)
       throw InvalidInput("install: the world's dispatcher is not a btCollisionDispatcher");
@@ -1462,28 +1571,35 @@ class InstalledWorld : public ContactWorldImpl {
         }
       });
     }
-    // Create functions for every ordered pair of handled shapes.
+    // Create functions for every ordered pair of handled shapes; the ones they replace are
+    // kept, for the pairs the volume model does not take and for uninstall.
+    const auto take = [&](int a, int b, btCollisionAlgorithmCreateFunc* f) {
+      if (!m_replaced[a][b]) {
+        m_previousFunc[a][b] = registeredCreateFunc(*dispatcher, a, b);
+        m_replaced[a][b] = true;
+      }
+      dispatcher->registerCollisionCreateFunc(a, b, f);
+    };
     m_straight = std::make_unique<VolumeContactAlgorithm::CreateFunc>(this, false);
     m_swapped = std::make_unique<VolumeContactAlgorithm::CreateFunc>(this, true);
     for (int a : kSolidTypes) {
-      for (int b : kSolidTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
-      dispatcher->registerCollisionCreateFunc(a, STATIC_PLANE_PROXYTYPE, m_straight.get());
-      dispatcher->registerCollisionCreateFunc(STATIC_PLANE_PROXYTYPE, a, m_swapped.get());
+      for (int b : kSolidTypes) take(a, b, m_straight.get());
+      take(a, STATIC_PLANE_PROXYTYPE, m_straight.get());
+      take(STATIC_PLANE_PROXYTYPE, a, m_swapped.get());
       for (int m : kMeshTypes) {
-        dispatcher->registerCollisionCreateFunc(a, m, m_straight.get());
-        dispatcher->registerCollisionCreateFunc(m, a, m_swapped.get());
+        take(a, m, m_straight.get());
+        take(m, a, m_swapped.get());
       }
     }
     for (int a : kPlanarTypes)
-      for (int b : kPlanarTypes) dispatcher->registerCollisionCreateFunc(a, b, m_straight.get());
+      for (int b : kPlanarTypes) take(a, b, m_straight.get());
     // Compounds against all of those and each other: child AABBs padded by their reach.
     m_compound = std::make_unique<CompoundVolumeAlgorithm::CreateFunc>(this, false);
     m_compoundSwapped = std::make_unique<CompoundVolumeAlgorithm::CreateFunc>(this, true);
     forCompoundPairs([&](int other) {
-      dispatcher->registerCollisionCreateFunc(COMPOUND_SHAPE_PROXYTYPE, other, m_compound.get());
+      take(COMPOUND_SHAPE_PROXYTYPE, other, m_compound.get());
       if (other != COMPOUND_SHAPE_PROXYTYPE)
-        dispatcher->registerCollisionCreateFunc(other, COMPOUND_SHAPE_PROXYTYPE,
-                                                m_compoundSwapped.get());
+        take(other, COMPOUND_SHAPE_PROXYTYPE, m_compoundSwapped.get());
     });
     dropPairAlgorithms(world);
     // The force stage around the world's solver; the world must not free that solver.
@@ -1496,34 +1612,34 @@ class InstalledWorld : public ContactWorldImpl {
     m_broadphase = std::make_unique<PaddedBroadphase>(world.getBroadphase(), this);
     world.setBroadphase(m_broadphase.get());
     refreshAabbs();
+    m_stageSolver = m_stage.get();
+    std::lock_guard<std::mutex> lock(gInstalledMutex);
+    gInstalled.insert(&world);
   }
 
   ~InstalledWorld() override {
+    // The create functions install replaced, as they were.
     auto* dispatcher = static_cast<btCollisionDispatcher*>(m_w.getDispatcher());
-    btCollisionConfiguration* config = dispatcher->getCollisionConfiguration();
-    auto restoreFunc = [&](int a, int b) {
-      dispatcher->registerCollisionCreateFunc(a, b, config->getCollisionAlgorithmCreateFunc(a, b));
-    };
-    for (int a : kSolidTypes) {
-      for (int b : kSolidTypes) restoreFunc(a, b);
-      restoreFunc(a, STATIC_PLANE_PROXYTYPE);
-      restoreFunc(STATIC_PLANE_PROXYTYPE, a);
-      for (int m : kMeshTypes) {
-        restoreFunc(a, m);
-        restoreFunc(m, a);
+    for (int a = 0; a < MAX_BROADPHASE_COLLISION_TYPES; ++a) {
+      for (int b = 0; b < MAX_BROADPHASE_COLLISION_TYPES; ++b) {
+        if (m_replaced[a][b]) dispatcher->registerCollisionCreateFunc(a, b, m_previousFunc[a][b]);
       }
     }
-    for (int a : kPlanarTypes)
-      for (int b : kPlanarTypes) restoreFunc(a, b);
-    forCompoundPairs([&](int other) {
-      restoreFunc(COMPOUND_SHAPE_PROXYTYPE, other);
-      restoreFunc(other, COMPOUND_SHAPE_PROXYTYPE);
-    });
     dropPairAlgorithms(m_w);
-    m_w.setConstraintSolver(m_stage->inner());
-    ownsSolver(m_w) = m_owned;
-    m_w.setBroadphase(m_broadphase->inner());
+    // The solver back, unless the application replaced the force stage since: then its solver
+    // stays, and the world's own solver, if the world owned it, is freed as the world would have.
+    if (m_w.getConstraintSolver() == m_stage.get()) {
+      m_w.setConstraintSolver(m_stage->inner());
+      ownsSolver(m_w) = m_owned;
+    } else if (m_owned) {
+      btConstraintSolver* own = m_stage->inner();
+      own->~btConstraintSolver();
+      btAlignedFree(own);
+    }
+    if (m_w.getBroadphase() == m_broadphase.get()) m_w.setBroadphase(m_broadphase->inner());
     refreshAabbs();
+    std::lock_guard<std::mutex> lock(gInstalledMutex);
+    gInstalled.erase(&m_w);
   }
 
  private:
@@ -1543,6 +1659,7 @@ class InstalledWorld : public ContactWorldImpl {
   std::unique_ptr<ForceStage> m_stage;
   std::unique_ptr<PaddedBroadphase> m_broadphase;
   bool m_owned = false;
+  bool m_replaced[MAX_BROADPHASE_COLLISION_TYPES][MAX_BROADPHASE_COLLISION_TYPES] = {};
 };
 }  // namespace
 

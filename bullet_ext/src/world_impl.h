@@ -101,12 +101,16 @@ struct PairSlot {
   PairState state;
   long recordedStep = -1;  // the step whose record list holds this pair
   int recordIndex = -1;
+  const btCollisionObject* bodyA = nullptr;  // the pair's bodies, as last recorded
+  const btCollisionObject* bodyB = nullptr;
   int materialVersion = -1;
   double friction = 0.0;
   double zeta = 0.0;
   double forceExponent = 1.0;  // q of the pair's head-on law F ∝ d^q, for ζ
   // The pair's stored energy (φ(V) and springs) when last computed; a pair of sleeping bodies
-  // is not dispatched, and keeps it, so the ledger still counts it.
+  // is not dispatched, and keeps it, so the ledger still counts it. A pair not dispatched
+  // while one of its bodies is awake (a constraint that disables the pair's collision, a
+  // filter, a shape the model cannot build) has none.
   double energy = 0.0;
   bool live = false;
   std::unique_ptr<btPersistentManifold> manifold;  // penetration method, Bullet's detector only
@@ -193,6 +197,9 @@ class ContactWorldImpl : public ContactWorld {
   long reachGeneration() const { return m_reachGeneration; }
   // Give every body's AABB to the broadphase again (PaddedBroadphase pads it by its reach).
   void refreshAabbs();
+  // Once per step (from the broadphase): warns when the world's solver is no longer the force
+  // stage, which then applies nothing.
+  void checkSolver();
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
@@ -223,6 +230,13 @@ class ContactWorldImpl : public ContactWorld {
   // For the force stage.
   void computeAndApply();
   void restore();
+
+ protected:
+  // The force stage as the world's solver (set by install), and the create functions install
+  // replaced, which get the pairs it does not take (null: the configuration's default).
+  const btConstraintSolver* m_stageSolver = nullptr;
+  btCollisionAlgorithmCreateFunc* m_previousFunc[MAX_BROADPHASE_COLLISION_TYPES]
+                                                [MAX_BROADPHASE_COLLISION_TYPES] = {};
 
  private:
   void notePatchReach(const btCollisionShape& shape, double reach);

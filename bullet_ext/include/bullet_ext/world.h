@@ -14,7 +14,10 @@
 //      planar model), and a compound
 //      algorithm for a btCompoundShape against any of those or another compound, which pads
 //      the AABBs by which it picks child pairs by the tessellations' reach beyond them;
-//      pairs the selection rejects keep the configuration's default algorithms;
+//      pairs the selection rejects, and pairs with a multibody link, soft body or ghost
+//      (only rigid bodies and plain collision objects take the volume model), keep the
+//      create functions registered before install (the configuration's defaults, or your
+//      own);
 //   2. wraps the world's constraint solver in the force stage, the one place that writes
 //      penalty forces into bodies: it computes every recorded pair's contact at this step's
 //      positions, applies the forces in prepareSolve (so they enter this step's velocity
@@ -30,9 +33,11 @@
 //      you made) while installed, so do not cast it to one. Proxies made on it directly
 //      must carry their btCollisionObject as user pointer, as the world's do;
 //   4. drops the algorithms of existing broadphase pairs so they are recreated.
-// Destroying the returned handle uninstalls: default algorithms, the original solver and
-// the original broadphase come back, with Bullet's own AABBs. The handle must not outlive
-// the world, and a world takes one installation at a time (a second install throws).
+// Destroying the returned handle uninstalls: the create functions registered before, the
+// original solver and the original broadphase come back, with Bullet's own AABBs. The handle
+// must not outlive the world, and a world takes one installation at a time (a second install
+// throws). Replace the world's solver before install, not after: a solver set while installed
+// bypasses the force stage (the handle warns once per run), and stays when the handle goes.
 //
 // Shapes (the margin rule of bullet_shapes.h): a box is its full half extents; a hull is
 // the hull of its scaled points, its margin does not count; a sphere is exact; cylinders,
@@ -93,7 +98,8 @@ struct Material {
   double restitution = -1.0;
 };
 
-// The rule that combines two materials: friction sqrt(μ_A μ_B), restitution min(e_A, e_B).
+// The rule that combines two materials: friction sqrt(μ_A μ_B), restitution min(e_A, e_B); a
+// value unset in one (negative) is the other's.
 Material combineMaterials(const Material& a, const Material& b);
 
 struct WorldContactDef {
@@ -234,8 +240,8 @@ std::unique_ptr<ContactWorld> install(btDiscreteDynamicsWorld& world, const Worl
 // The damping ratio ζ whose clamped contact F = K d^q rebounds with restitution e (q = 1: a
 // linear spring, analytic; q > 1 integrated once). A face contact has q = m - 1 under the
 // power potential (faceForceExponent). For q < 1 (Hertz faces q = 1/2, linear q = 0) the
-// stiffness is unbounded at onset and the linear law is used: measured rebounds are listed
-// in the README.
+// stiffness is unbounded at onset and the linear law is used, both ways: measured rebounds are
+// listed in the README. Throws InvalidInput for e outside [0, 1], ζ < 0, q < 0 or NaN.
 double dampingRatioForRestitution(double e);
 double dampingRatioForRestitution(double e, double q);
 // The restitution of a clamped spring-dashpot with damping ratio ζ (the inverse).
