@@ -1183,7 +1183,30 @@ TEST(Install, BadShapeMidRunWarnsAndSkips) {
   for (int i = 0; i < 100; ++i) W.world().stepSimulation(1e-3, 0, 1e-3);
   ASSERT_EQ(cw->warnings().size(), 1u);
   EXPECT_NE(cw->warnings()[0].find("no volume"), std::string::npos);
+  // It names the body (regression: only the shape's values were given).
+  EXPECT_EQ(cw->warnings()[0].rfind("collision object 1: ", 0), 0u) << cw->warnings()[0];
   EXPECT_TRUE(std::isfinite(b->getWorldTransform().getOrigin().z()));
+}
+
+// Points edited in place, then recalcLocalAabb (as Bullet's broadphase needs): the
+// polyhedron is made again. Regression: only a change of the first point was noticed.
+TEST(Install, HullPointsEditedInPlaceAreNoticed) {
+  BulletWorld W;
+  auto* hull = new btConvexHullShape();
+  for (int i = 0; i < 8; ++i)
+    hull->addPoint(btVector3((i & 1) ? kHalf : -kHalf, (i & 2) ? kHalf : -kHalf, (i & 4) ? kHalf : -kHalf));
+  W.addBox(btVector3(kHalf, kHalf, kHalf), 0.0, pose(btVector3(0, 0, 0)));
+  btRigidBody* b = W.add(hull, 1.0, pose(btVector3(0, 0, 2 * kHalf + 0.02)));
+  b->setActivationState(DISABLE_DEACTIVATION);
+  auto cw = install(W.world(), elasticDef());
+  W.world().stepSimulation(1e-5, 0);
+  EXPECT_EQ(cw->ledger().contacts, 0);
+  // Three bottom corners (points 1, 2, 3; the first point stays) pushed 0.03 down, into the box.
+  for (int i = 1; i < 4; ++i) hull->getUnscaledPoints()[i].setZ(-kHalf - 0.03);
+  hull->recalcLocalAabb();
+  W.world().updateSingleAabb(b);
+  W.world().stepSimulation(1e-5, 0);
+  EXPECT_EQ(cw->ledger().contacts, 1);
 }
 
 }  // namespace

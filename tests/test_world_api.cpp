@@ -172,6 +172,31 @@ TEST(WorldApi, ASolverReplacedWhileInstalledIsReportedAndKept) {
   W.world().setConstraintSolver(original);  // the world's own, for its destructor
 }
 
+// A body's response flags decide its pairs' algorithm when the pairs are made: a change
+// makes them again. Regression: a sensor whose CF_NO_CONTACT_RESPONSE was cleared kept
+// Bullet's algorithm and rested on Bullet's impulse contact.
+TEST(WorldApi, ClearingTheNoResponseFlagGivesTheVolumeModel) {
+  BulletWorld W(btVector3(0, 0, -9.81));
+  W.addPlane(btVector3(0, 0, 1), 0.0);
+  btRigidBody* box = W.addBox(btVector3(kHalf, kHalf, kHalf), 1.0, pose(btVector3(0, 0, kHalf - 0.002)));
+  box->setActivationState(DISABLE_DEACTIVATION);
+  box->setCollisionFlags(box->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  auto cw = install(W.world(), elasticDef());
+  W.world().stepSimulation(1e-4, 0);
+  EXPECT_EQ(cw->ledger().contacts, 0) << "a sensor: Bullet's algorithm, no response";
+  box->setCollisionFlags(box->getCollisionFlags() & ~btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  W.world().stepSimulation(1e-4, 0);
+  EXPECT_EQ(cw->ledger().contacts, 1);
+  int points = 0;
+  for (int i = 0; i < W.world().getDispatcher()->getNumManifolds(); ++i)
+    points += W.world().getDispatcher()->getManifoldByIndexInternal(i)->getNumContacts();
+  EXPECT_EQ(points, 0) << "no impulse contact of Bullet's";
+  // And back: a sensor again has no volume contact.
+  box->setCollisionFlags(box->getCollisionFlags() | btCollisionObject::CF_NO_CONTACT_RESPONSE);
+  W.world().stepSimulation(1e-4, 0);
+  EXPECT_EQ(cw->ledger().contacts, 0);
+}
+
 // A body the application gave a NaN velocity: its pairs are skipped and it is named, so its
 // neighbour and the ledger stay finite. Regression: the neighbour's state was NaN within 5
 // steps, and the ledger's dissipation stayed NaN after the body was removed.

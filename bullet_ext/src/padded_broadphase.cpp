@@ -9,7 +9,7 @@
 namespace bullet_ext {
 
 void PaddedBroadphase::calculateOverlappingPairs(btDispatcher* dispatcher) {
-  m_world->checkSolver();
+  m_world->beginStep();
   m_inner->calculateOverlappingPairs(dispatcher);
 }
 

@@ -56,7 +56,7 @@ class PaddedBroadphase : public btBroadphaseInterface {
                 btBroadphaseAabbCallback& callback) override {
     m_inner->aabbTest(aabbMin, aabbMax, callback);
   }
-  // Once per step: also the world's check of its solver (ContactWorldImpl::checkSolver).
+  // Once per step: also the world's own checks first (ContactWorldImpl::beginStep).
   void calculateOverlappingPairs(btDispatcher* dispatcher) override;
   btOverlappingPairCache* getOverlappingPairCache() override {
     return m_inner->getOverlappingPairCache();

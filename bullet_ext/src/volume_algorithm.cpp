@@ -60,8 +60,8 @@ void VolumeContactAlgorithm::processCollision(const btCollisionObjectWrapper* bo
     m_world->release(m_slot);
     return;
   }
-  const ShapeEntry* sa = m_world->shape(a->getCollisionShape());
-  const ShapeEntry* sb = m_world->shape(b->getCollisionShape());
+  const ShapeEntry* sa = m_world->shape(a->getCollisionShape(), a->getCollisionObject());
+  const ShapeEntry* sb = m_world->shape(b->getCollisionShape(), b->getCollisionObject());
   if (!sa || !sb) return;
   const btTransform& X_WA = a->getWorldTransform();
   const btTransform& X_WB = b->getWorldTransform();

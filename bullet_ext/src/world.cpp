@@ -136,6 +136,7 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
       k.points = h->getUnscaledPoints();
       k.extra = h->getNumPoints();
       if (h->getNumPoints() > 0) k.size = h->getUnscaledPoints()[0];
+      h->getNonvirtualAabb(btTransform::getIdentity(), k.boundsMin, k.boundsMax, 0);
       break;
     }
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
@@ -143,6 +144,7 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
       k.points = c->getUnscaledPoints();
       k.extra = c->getNumPoints();
       if (c->getNumPoints() > 0) k.size = c->getUnscaledPoints()[0];
+      c->getNonvirtualAabb(btTransform::getIdentity(), k.boundsMin, k.boundsMax, 0);
       break;
     }
     case TRIANGLE_MESH_SHAPE_PROXYTYPE:
@@ -418,7 +420,8 @@ void ContactWorldImpl::warn(const std::string& message) {
   }
 }
 
-const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
+const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s,
+                                          const btCollisionObject* body) {
   const ShapeEntry::Key key = keyOf(s);
   auto it = m_shapes.find(s);
   if (it != m_shapes.end() && it->second.key == key) return &it->second;
@@ -429,7 +432,9 @@ const ShapeEntry* ContactWorldImpl::shape(const btCollisionShape* s) {
   } catch (const InvalidInput& e) {
     // Mid-step: never throw. The pair is skipped and the problem reported once.
     m_badShapes[s] = key;
-    warn(std::string("shape skipped by volume contact: ") + e.what());
+    const std::string who =
+        body ? "collision object " + std::to_string(body->getWorldArrayIndex()) + ": " : "";
+    warn(who + "shape skipped by volume contact: " + e.what());
     return nullptr;
   }
 }
@@ -447,7 +452,7 @@ void ContactWorldImpl::prebuild(const btCollisionShape* s) {
   store(s, buildShape(s, m_def.tessellationTolerance));
 }
 
-double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
+double ContactWorldImpl::aabbReach(const btCollisionShape* s, const btCollisionObject* body) {
   // Only tessellated shapes and simplified hulls reach beyond their AABBs (buildShape); the
   // others are not built for the question.
   switch (s->getShapeType()) {
@@ -465,10 +470,10 @@ double ContactWorldImpl::aabbReach(const btCollisionShape* s) {
     const auto* c = static_cast<const btCompoundShape*>(s);
     double reach = 0.0;
     for (int i = 0; i < c->getNumChildShapes(); ++i)
-      reach = std::max(reach, aabbReach(c->getChildShape(i)));
+      reach = std::max(reach, aabbReach(c->getChildShape(i), body));
     return reach;
   }
-  const ShapeEntry* e = shape(s);
+  const ShapeEntry* e = shape(s, body);
   if (!e) return 0.0;
   return entryReach(*e) + gapShare(*e);
 }
@@ -481,7 +486,7 @@ double ContactWorldImpl::broadphaseReach(const btCollisionObject* body) {
     auto f = m_flags.find(body);
     if (f == m_flags.end() || !f->second) return 0.0;
   }
-  return body->getCollisionShape() ? aabbReach(body->getCollisionShape()) : 0.0;
+  return body->getCollisionShape() ? aabbReach(body->getCollisionShape(), body) : 0.0;
 }
 
 double ContactWorldImpl::gapShare(const ShapeEntry& e) const {
@@ -492,11 +497,29 @@ double ContactWorldImpl::gapShare(const ShapeEntry& e) const {
   return m_def.refinementGap > 0 ? m_def.refinementGap * e.polyhedron.size : 4.0 * e.tolerance;
 }
 
-void ContactWorldImpl::checkSolver() {
+void ContactWorldImpl::beginStep() {
   if (m_stageSolver != nullptr && m_world.getConstraintSolver() != m_stageSolver) {
     warn("the world's constraint solver was replaced after install: the volume contact forces "
          "are not applied (replace the solver before install, or destroy the handle, replace it "
          "and install again)");
+  }
+  // A pair's algorithm is chosen when the pair is made, by the bodies' flags then. Regression:
+  // a sensor (CF_NO_CONTACT_RESPONSE) whose flag was cleared kept Bullet's algorithm, and
+  // rested on Bullet's impulses without a word.
+  constexpr int kResponseFlags = btCollisionObject::CF_NO_CONTACT_RESPONSE |
+                                 btCollisionObject::CF_STATIC_OBJECT |
+                                 btCollisionObject::CF_KINEMATIC_OBJECT;
+  const btCollisionObjectArray& objs = m_world.getCollisionObjectArray();
+  m_seenFlags.resize(static_cast<size_t>(objs.size()), SeenFlags{nullptr, 0});
+  for (int i = 0; i < objs.size(); ++i) {
+    btCollisionObject* o = objs[i];
+    const int flags = o->getCollisionFlags() & kResponseFlags;
+    SeenFlags& seen = m_seenFlags[static_cast<size_t>(i)];
+    if (seen.body == o && seen.flags != flags && o->getBroadphaseHandle()) {
+      m_world.getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
+          o->getBroadphaseHandle(), m_world.getDispatcher());
+    }
+    seen = {o, flags};
   }
 }
 

@@ -67,9 +67,12 @@ struct ShapeEntry {
     btVector3 size{0, 0, 0};  // box half extents, plane normal, or a hull's first point
     double extra = 0.0;       // plane constant, or a hull's point count
     const void* points = nullptr;
+    // A hull's or point cloud's cached local AABB: points edited in place and followed by
+    // recalcLocalAabb (which Bullet's broadphase needs too) change it.
+    btVector3 boundsMin{0, 0, 0}, boundsMax{0, 0, 0};
     bool operator==(const Key& o) const {
       return type == o.type && scaling == o.scaling && size == o.size && extra == o.extra &&
-             points == o.points;
+             points == o.points && boundsMin == o.boundsMin && boundsMax == o.boundsMax;
     }
   } key;
   // Bullet's detectors inflate hulls by their margin; the margin rule says it does not count,
@@ -180,13 +183,14 @@ class ContactWorldImpl : public ContactWorld {
   void warn(const std::string& message);
 
   // For the algorithms.
-  const ShapeEntry* shape(const btCollisionShape* s);
+  // A shape the model cannot build is skipped and reported once, naming `body` when given.
+  const ShapeEntry* shape(const btCollisionShape* s, const btCollisionObject* body = nullptr);
   void prebuild(const btCollisionShape* s);
   // How far a pair test must pad s->getAabb along each axis: how far the polyhedra that pairs
   // of s use can reach beyond it (entryReach: a tessellated shape's achieved tolerance, or a
   // refined patch's; 0 for exact shapes), plus, with refined patches, the shape's share of the
   // refinement gap; for a compound, its largest child's.
-  double aabbReach(const btCollisionShape* s);
+  double aabbReach(const btCollisionShape* s, const btCollisionObject* body = nullptr);
   // The reach by which the broadphase pads body's AABB (padded_broadphase.h): its shape's
   // aabbReach, or 0 for a body that never takes the volume or penetration model.
   double broadphaseReach(const btCollisionObject* body);
@@ -197,9 +201,10 @@ class ContactWorldImpl : public ContactWorld {
   long reachGeneration() const { return m_reachGeneration; }
   // Give every body's AABB to the broadphase again (PaddedBroadphase pads it by its reach).
   void refreshAabbs();
-  // Once per step (from the broadphase): warns when the world's solver is no longer the force
-  // stage, which then applies nothing.
-  void checkSolver();
+  // Once per step, before the broadphase updates its pairs: warns when the world's solver is
+  // no longer the force stage (which then applies nothing), and drops the pair algorithms of
+  // bodies whose response flags changed, so that their pairs are made again (takesPair).
+  void beginStep();
   bool selects(const btCollisionObject* a, const btCollisionObject* b) const;
   // The pair's model from the def, the bodies' overrides and the shape types; Bullet means
   // the pair keeps Bullet's own algorithm.
@@ -235,6 +240,12 @@ class ContactWorldImpl : public ContactWorld {
   // The force stage as the world's solver (set by install), and the create functions install
   // replaced, which get the pairs it does not take (null: the configuration's default).
   const btConstraintSolver* m_stageSolver = nullptr;
+  // Each collision object's response flags at the last step, by world array index.
+  struct SeenFlags {
+    const btCollisionObject* body;
+    int flags;
+  };
+  std::vector<SeenFlags> m_seenFlags;
   btCollisionAlgorithmCreateFunc* m_previousFunc[MAX_BROADPHASE_COLLISION_TYPES]
                                                 [MAX_BROADPHASE_COLLISION_TYPES] = {};
 

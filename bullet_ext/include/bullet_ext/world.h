@@ -44,7 +44,9 @@
 // capsules, cones and multi-spheres are tessellated once (bullet_smooth_shapes.h), and with
 // def.refinePatches refined per pair about an approaching contact; a
 // btBvhTriangleMeshShape or btHeightfieldTerrainShape is the solid it bounds (bullet_mesh.h).
-// A shape's polyhedron is built on first use and rebuilt when its local scaling changes.
+// A shape's polyhedron is built on first use and rebuilt when its local scaling changes, or,
+// for a hull or point cloud, its points' count, first point or cached local AABB: after
+// editing points in place call recalcLocalAabb(), as Bullet's broadphase needs anyway.
 // Which kernel serves which pair: README, "Which algorithm handles which pair".
 #pragma once
 
