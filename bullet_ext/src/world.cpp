@@ -135,16 +135,14 @@ ShapeEntry::Key keyOf(const btCollisionShape* s) {
       const auto* h = static_cast<const btConvexHullShape*>(s);
       k.points = h->getUnscaledPoints();
       k.extra = h->getNumPoints();
-      if (h->getNumPoints() > 0) k.size = h->getUnscaledPoints()[0];
-      h->getNonvirtualAabb(btTransform::getIdentity(), k.boundsMin, k.boundsMax, 0);
+      h->getNonvirtualAabb(btTransform::getIdentity(), k.size2, k.size, 0);
       break;
     }
     case CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE: {
       const auto* c = static_cast<const btConvexPointCloudShape*>(s);
       k.points = c->getUnscaledPoints();
       k.extra = c->getNumPoints();
-      if (c->getNumPoints() > 0) k.size = c->getUnscaledPoints()[0];
-      c->getNonvirtualAabb(btTransform::getIdentity(), k.boundsMin, k.boundsMax, 0);
+      c->getNonvirtualAabb(btTransform::getIdentity(), k.size2, k.size, 0);
       break;
     }
     case TRIANGLE_MESH_SHAPE_PROXYTYPE:
@@ -1428,15 +1426,23 @@ void ContactWorldImpl::computeAndApply() {
   // A body with a non-finite pose or velocity (the application's) would spread NaN to its
   // partners and into the ledger's sums for good: its pairs are skipped and the body named.
   // Regression: a box given a NaN velocity made its neighbour's state NaN within 5 steps.
-  for (PairRecord& r : m_records) {
-    if (!r.slot) continue;
-    for (const btCollisionObject* o : {r.bodyA, r.bodyB}) {
-      if (finiteMotion(o)) continue;
-      warn("collision object " + std::to_string(o->getWorldArrayIndex()) +
-           " has a non-finite position, orientation or velocity: its contacts are skipped");
+  // The bodies are checked once each; the records only when one fails.
+  m_nonFinite.clear();
+  const btCollisionObjectArray& objs = m_world.getCollisionObjectArray();
+  for (int i = 0; i < objs.size(); ++i) {
+    if (finiteMotion(objs[i])) continue;
+    m_nonFinite.push_back(objs[i]);
+    warn("collision object " + std::to_string(i) +
+         " has a non-finite position, orientation or velocity: its contacts are skipped");
+  }
+  if (!m_nonFinite.empty()) {
+    const auto bad = [&](const btCollisionObject* o) {
+      return std::find(m_nonFinite.begin(), m_nonFinite.end(), o) != m_nonFinite.end();
+    };
+    for (PairRecord& r : m_records) {
+      if (!r.slot || !(bad(r.bodyA) || bad(r.bodyB))) continue;
       r.slot->energy = 0.0;
       r.slot = nullptr;
-      break;
     }
   }
   // The overlaps first, in parallel when there are enough of them; then, in record order,
@@ -1479,6 +1485,8 @@ void ContactWorldImpl::computeAndApply() {
       pairVolume(r, m_contacts[i], m_minVolumes[i]);
     }
   }
+  // (Summed in a local: the slots' stores would otherwise keep the sum in memory.)
+  double potentialContact = 0.0;
   for (PairSlot& slot : m_slotStore) {
     if (!slot.live) continue;
     // Not dispatched this step although a body is awake: no longer a contact (PairSlot).
@@ -1486,8 +1494,9 @@ void ContactWorldImpl::computeAndApply() {
     if (slot.recordedStep != m_ledger.step && slot.bodyA &&
         (slot.bodyA->isActive() || slot.bodyB->isActive()))
       slot.energy = 0.0;
-    m_ledger.potentialContact += slot.energy;
+    potentialContact += slot.energy;
   }
+  m_ledger.potentialContact = potentialContact;
   // The ledger describes the start of this step: the dashpots' work through the last step,
   // and the springs as they stand now (their change this step is this step's state).
   m_ledger.dissipatedDamping = m_dissipatedDamping;

@@ -64,15 +64,19 @@ struct ShapeEntry {
   struct Key {
     int type = -1;
     btVector3 scaling{1, 1, 1};
-    btVector3 size{0, 0, 0};  // box half extents, plane normal, or a hull's first point
-    double extra = 0.0;       // plane constant, or a hull's point count
+    // Box half extents, plane normal; a hull's or point cloud's cached local AABB (points
+    // edited in place and followed by recalcLocalAabb, which Bullet's broadphase needs too,
+    // change it), the minimum in size2.
+    btVector3 size{0, 0, 0};
+    btVector3 size2{0, 0, 0};
+    double extra = 0.0;  // plane constant, or a hull's point count
     const void* points = nullptr;
-    // A hull's or point cloud's cached local AABB: points edited in place and followed by
-    // recalcLocalAabb (which Bullet's broadphase needs too) change it.
-    btVector3 boundsMin{0, 0, 0}, boundsMax{0, 0, 0};
     bool operator==(const Key& o) const {
+      // (size2 only where it is set: the pass over a pile's boxes runs this once per pair.)
       return type == o.type && scaling == o.scaling && size == o.size && extra == o.extra &&
-             points == o.points && boundsMin == o.boundsMin && boundsMax == o.boundsMax;
+             points == o.points &&
+             ((type != CONVEX_HULL_SHAPE_PROXYTYPE && type != CONVEX_POINT_CLOUD_SHAPE_PROXYTYPE) ||
+              size2 == o.size2);
     }
   } key;
   // Bullet's detectors inflate hulls by their margin; the margin rule says it does not count,
@@ -101,21 +105,22 @@ inline constexpr long kPatchSearchEvery = 16;
 // Everything a pair keeps between steps: the friction springs, the resolved material and,
 // for the penetration method, a private manifold that no solver sees.
 struct PairSlot {
-  PairState state;
+  // What the ledger's pass over every slot reads, together at the front.
+  bool live = false;
   long recordedStep = -1;  // the step whose record list holds this pair
-  int recordIndex = -1;
   const btCollisionObject* bodyA = nullptr;  // the pair's bodies, as last recorded
   const btCollisionObject* bodyB = nullptr;
-  int materialVersion = -1;
-  double friction = 0.0;
-  double zeta = 0.0;
-  double forceExponent = 1.0;  // q of the pair's head-on law F ∝ d^q, for ζ
   // The pair's stored energy (φ(V) and springs) when last computed; a pair of sleeping bodies
   // is not dispatched, and keeps it, so the ledger still counts it. A pair not dispatched
   // while one of its bodies is awake (a constraint that disables the pair's collision, a
   // filter, a shape the model cannot build) has none.
   double energy = 0.0;
-  bool live = false;
+  int recordIndex = -1;
+  PairState state;
+  int materialVersion = -1;
+  double friction = 0.0;
+  double zeta = 0.0;
+  double forceExponent = 1.0;  // q of the pair's head-on law F ∝ d^q, for ζ
   std::unique_ptr<btPersistentManifold> manifold;  // penetration method, Bullet's detector only
   std::unique_ptr<PatchPair> patch;                // def.refinePatches, smooth pairs only
 };
@@ -246,6 +251,7 @@ class ContactWorldImpl : public ContactWorld {
     int flags;
   };
   std::vector<SeenFlags> m_seenFlags;
+  std::vector<const btCollisionObject*> m_nonFinite;  // this step's bodies of non-finite motion
   btCollisionAlgorithmCreateFunc* m_previousFunc[MAX_BROADPHASE_COLLISION_TYPES]
                                                 [MAX_BROADPHASE_COLLISION_TYPES] = {};
 

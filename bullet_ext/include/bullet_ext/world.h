@@ -45,8 +45,8 @@
 // def.refinePatches refined per pair about an approaching contact; a
 // btBvhTriangleMeshShape or btHeightfieldTerrainShape is the solid it bounds (bullet_mesh.h).
 // A shape's polyhedron is built on first use and rebuilt when its local scaling changes, or,
-// for a hull or point cloud, its points' count, first point or cached local AABB: after
-// editing points in place call recalcLocalAabb(), as Bullet's broadphase needs anyway.
+// for a hull or point cloud, its points' count or cached local AABB: after editing points in
+// place call recalcLocalAabb(), as Bullet's broadphase needs anyway.
 // Which kernel serves which pair: README, "Which algorithm handles which pair".
 #pragma once
 
