@@ -19,23 +19,6 @@ OverlapQuery2 overlapQuery2(const ContactDef& def) {
   return q;
 }
 
-namespace {
-
-// S/|S| and |S|, with S scaled by its largest coordinate before squaring: |S|² leaves the double
-// range for extreme sizes. False for S = 0.
-template <class V>
-bool unitAndNorm(const V& S, V& unit, double& norm) {
-  const double sMax = S.cwiseAbs().maxCoeff();
-  if (!(sMax > 0.0)) return false;
-  const V u = S / sMax;
-  const double uNorm = u.norm();
-  unit = u / uNorm;
-  norm = sMax * uNorm;
-  return true;
-}
-
-}  // namespace
-
 // Forces and torques (contact.h):
 //   F_A = φ'(V) S_B,  T_A = φ'(V) M_B about o_A,  F_B = -F_A,  T_B = -T_A - (o_A - o_B) × F_A.
 // The line of action is x(λ) = o_A + (F × T)/|F|² + λ n_c; the contact point is the point of
@@ -63,14 +46,14 @@ Contact3 contactFromOverlap(const Overlap3& o, const Pose3& X_WA, const Vec3& p_
   if (haveVolume) c.centroid = X_WA * o.p_AC_A;
   // The normal and the line of action are geometric: n_c = sgn(φ') S_B/|S_B|, and
   // (F × T)/|F|² = (S_B × M_B)/|S_B|² = (ŝ × M_B)/|S_B| with ŝ = S_B/|S_B|, free of φ'. Taken
-  // from |F| they would depend on kn, and |F|² leaves the double range for extreme stiffnesses
-  // or sizes.
-  Vec3 sHat_A;
-  double sNorm;
-  if (dphi != 0.0 && unitAndNorm(o.S_B, sHat_A, sNorm)) {
+  // from |F| they would depend on kn, and |F|² leaves the double range for extreme
+  // stiffnesses; |S_B|² (S_B ~ size²) stays within it for the sizes polyhedron.h admits.
+  if (dphi != 0.0 && c.areaVector > 0.0) {
+    const double inv = 1.0 / c.areaVector;
+    const Vec3 sHat_A = o.S_B * inv;
     c.normal = X_WA.R * (dphi > 0.0 ? sHat_A : Vec3(-sHat_A));
     if (def.computeContactPoint) {
-      const Vec3 base = X_WA.p + X_WA.R * (sHat_A.cross(o.M_B) / sNorm);
+      const Vec3 base = X_WA.p + X_WA.R * (sHat_A.cross(o.M_B) * inv);
       c.point = base + c.normal * c.normal.dot(c.centroid - base);
       c.hasPoint = true;
     }
@@ -102,16 +85,16 @@ Contact2 contactFromOverlap(const Overlap2& o, const Pose2& X_WA, const Vec2& p_
   c.torque_on_B = -c.torque_on_A - cross2(X_WA.p - p_WBo, c.force_on_A);
   if (haveArea) c.centroid = X_WA * o.p_AC_A;
   // Geometric as in 3D: T (F_y, -F_x)/|F|² = M_B (ŝ_y, -ŝ_x)/|S_B|.
-  Vec2 sHat_A;
-  double sNorm;
-  if (dphi != 0.0 && unitAndNorm(o.S_B, sHat_A, sNorm)) {
+  if (dphi != 0.0 && c.areaVector > 0.0) {
+    const double inv = 1.0 / c.areaVector;
+    const Vec2 sHat_A = o.S_B * inv;
     c.normal = X_WA.R * (dphi > 0.0 ? sHat_A : Vec2(-sHat_A));
     if (def.computeContactPoint) {
       if (o.chainsB == 1) {
         c.point = X_WA * (0.5 * (o.g_A + o.h_A));
       } else {
         const Vec2 base =
-            X_WA.p + X_WA.R * (o.M_B * Vec2(sHat_A.y(), -sHat_A.x()) / sNorm);
+            X_WA.p + X_WA.R * (o.M_B * inv * Vec2(sHat_A.y(), -sHat_A.x()));
         c.point = base + c.normal * c.normal.dot(c.centroid - base);
       }
       c.hasPoint = true;
