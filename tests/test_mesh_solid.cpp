@@ -809,5 +809,33 @@ TEST(ConvexDecomposition, TorusPiecesOverlapIsMeasured) {
   }
 }
 
+// Regressions at the boundary: enclosedVolume read past the vertices for an index out of
+// range; an up of 1e300 normalised to 0 and one of 1e-170 was called zero; a depth of 1e12
+// under a unit field made columns whose tolerance swamped contacts.
+TEST(MeshSolidErrors, IndicesUpAndDepthAreChecked) {
+  TriangleMesh bad = boxMesh(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  bad.triangles[3][1] = 99;
+  EXPECT_THROW(enclosedVolume(bad), InvalidInput);
+  EXPECT_NEAR(enclosedVolume(boxMesh(Vec3(0, 0, 0), Vec3(1, 1.0 / 3, 1))), 1.0 / 3, 1e-15);
+  const TriangleMesh grid = gridMesh(-1, 1, -1, 1, 4, 4, [](double x, double y) { return 0.1 * x * y; });
+  MeshSolidDef def = defaultMeshSolidDef();
+  def.heightFieldDepth = 0.5;
+  const MeshSolid ref = makeMeshSolid(grid, def, "field");
+  for (const double scale : {1e300, 1e-170}) {
+    def.up = Vec3(0, 0, scale);
+    const MeshSolid M = makeMeshSolid(grid, def, "field");
+    EXPECT_EQ(M.kind, MeshSolidKind::HeightField) << scale;
+    EXPECT_NEAR(M.volume, ref.volume, 1e-12) << scale;
+  }
+  def.up = Vec3::UnitZ();
+  def.heightFieldDepth = 1e12;
+  try {
+    makeMeshSolid(grid, def, "field");
+    ADD_FAILURE() << "accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 1000 times"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace bullet_ext

@@ -469,6 +469,9 @@ TEST(Penetration, HertzConstant) {
   // A plane: R* = R.
   EXPECT_NEAR(hertzConstant(E, nu, R, E, nu, INFINITY), 4.0 / 3.0 * Es * std::sqrt(R), 1e-6 * Es);
   EXPECT_THROW(hertzConstant(-1.0, nu, R, E, nu, R), InvalidInput);
+  // Two planes, and moduli whose constant underflows (regression: inf and 0 were returned).
+  EXPECT_THROW(hertzConstant(E, nu, INFINITY, E, nu, INFINITY), InvalidInput);
+  EXPECT_THROW(hertzConstant(1e-320, nu, R, 1e-320, nu, R), InvalidInput);
   EXPECT_THROW(hertzConstant(E, 0.7, R, E, nu, R), InvalidInput);
   EXPECT_THROW(validatePenetrationLaw({1.0, 0.5}), InvalidInput);
   EXPECT_THROW(validateRadius(0.0, "radius"), InvalidInput);

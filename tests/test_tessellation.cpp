@@ -708,5 +708,19 @@ TEST(TessellationRefined, GivenCoarseSegmentsGiveTheSearchedPatch) {
   }
 }
 
+// A resolution far beyond the capacity is refused before anything is allocated. Regression:
+// the vertex and face counts overflowed int, passed the check, and the grid was allocated
+// (std::bad_alloc, or tens of gigabytes).
+TEST(Tessellation, HugeResolutionsAreRefusedByTheCapacityCheck) {
+  for (const int n : {70000, 1 << 20}) {
+    try {
+      tessellateWithSegments(sphereShape(1.0), n);
+      ADD_FAILURE() << n << " accepted";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find("capacity"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace bullet_ext

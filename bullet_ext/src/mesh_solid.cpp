@@ -224,6 +224,16 @@ MeshSolidDef defaultMeshSolidDef() {
 
 double enclosedVolume(const TriangleMesh& mesh) {
   // Divergence theorem: V = Σ a·(b × c) / 6, taken about the first vertex for precision.
+  // Regression: an index out of range read past the vertices.
+  const long long nv = static_cast<long long>(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    for (const int k : mesh.triangles[i]) {
+      if (k < 0 || k >= nv) {
+        throw InvalidInput("enclosedVolume: triangle " + std::to_string(i) + " has vertex index " +
+                           std::to_string(k) + ", outside [0, " + std::to_string(nv) + ")");
+      }
+    }
+  }
   if (mesh.vertices.empty()) return 0.0;
   const Vec3 o = mesh.vertices[0];
   double V = 0;
@@ -278,11 +288,17 @@ TriangleMesh weldVertices(const TriangleMesh& mesh, double tolerance) {
 MeshSolid makeMeshSolid(const TriangleMesh& mesh, const MeshSolidDef& def,
                         const std::string& what) {
   // Definition.
-  if (!def.up.allFinite() || !(def.up.norm() > 0)) {
+  // up need not be unit: scaled by its largest coordinate first, so that neither 1e300 nor
+  // 1e-170 loses it (regression: the one normalised to 0, the other was called zero).
+  const double upMax = def.up.allFinite() ? def.up.cwiseAbs().maxCoeff() : 0.0;
+  if (!(upMax > 0)) {
     throw InvalidInput(what + ": def.up must be a finite non-zero vector, got " + fmt(def.up));
   }
-  if (!std::isfinite(def.heightFieldDepth) || def.heightFieldDepth < 0) {
-    throw InvalidInput(what + ": def.heightFieldDepth must be finite and >= 0");
+  const Vec3 up = (def.up / upMax).normalized();
+  if (!std::isfinite(def.heightFieldDepth) || def.heightFieldDepth < 0 ||
+      def.heightFieldDepth > kMaxLength) {
+    throw InvalidInput(what + ": def.heightFieldDepth must be finite, >= 0 and at most 1e50, got " +
+                       std::to_string(def.heightFieldDepth));
   }
   if (!std::isfinite(def.verticalTolerance) || def.verticalTolerance < 0 ||
       def.verticalTolerance >= 1) {
@@ -325,7 +341,7 @@ MeshSolid makeMeshSolid(const TriangleMesh& mesh, const MeshSolidDef& def,
   MeshSolid M;
   M.vertices = mesh.vertices;
   M.triangles = mesh.triangles;
-  M.up = def.up.normalized();
+  M.up = up;
   const Vec3& d = M.up;
   const Vec3 seed = std::abs(d.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
   M.e1 = (seed - d * d.dot(seed)).normalized();
@@ -390,6 +406,16 @@ MeshSolid makeMeshSolid(const TriangleMesh& mesh, const MeshSolidDef& def,
           << (c < 0 ? " faces down" : " is vertical") << " (n·up = " << c << ")";
         throw InvalidInput(s.str());
       }
+    }
+    // A region far deeper than the field is wide makes columns whose size (and with it the
+    // kernels' tolerance, kPlaneTolerance times the size) swamps small bodies' contacts.
+    // Regression: at a depth of 1e12 a 0.1 box sunk 0.05 into a unit field had no overlap.
+    const double extent = std::max(hMax - hMin, (fHi - fLo).norm());
+    if (def.heightFieldDepth > 1e3 * extent) {
+      throw InvalidInput(what + ": def.heightFieldDepth " + std::to_string(def.heightFieldDepth) +
+                         " is more than 1000 times the height field's extent " +
+                         std::to_string(extent) +
+                         " (the kernels' tolerance grows with the columns' size)");
     }
     const double depth = def.heightFieldDepth > 0 ? def.heightFieldDepth
                                                   : std::max(hMax - hMin, 0.1 * (fHi - fLo).norm());

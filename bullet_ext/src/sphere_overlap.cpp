@@ -588,8 +588,16 @@ double hertzConstant(double EA, double nuA, double RA, double EB, double nuB, do
   check(EA, nuA, RA, "A");
   check(EB, nuB, RB, "B");
   const double invE = (1.0 - nuA * nuA) / EA + (1.0 - nuB * nuB) / EB;
-  const double invR = 1.0 / RA + (std::isinf(RB) ? 0.0 : 1.0 / RB);
-  return 4.0 / 3.0 * (1.0 / invE) * std::sqrt(1.0 / invR);
+  const double invR = (std::isinf(RA) ? 0.0 : 1.0 / RA) + (std::isinf(RB) ? 0.0 : 1.0 / RB);
+  // Two planes, or moduli whose combination leaves the double range (regression: R_A = R_B =
+  // inf gave inf, E = 1e-320 gave 0).
+  if (!(invR > 0)) throw InvalidInput("R_A and R_B: at most one may be infinite (a plane)");
+  const double kn = 4.0 / 3.0 * (1.0 / invE) * std::sqrt(1.0 / invR);
+  if (!(kn > 0) || !std::isfinite(kn)) {
+    throw InvalidInput("the Hertz constant of these moduli and radii is not a positive finite "
+                       "number: " + num(kn));
+  }
+  return kn;
 }
 
 namespace {

@@ -40,22 +40,24 @@ struct Mesh {
   std::vector<double> vertexOffset;            // outward, in the grid domain
 };
 
-int faceCount(const Grid& g) {
-  const int n = static_cast<int>(g.phi.size());
-  int faces = n * (static_cast<int>(g.ring.size()) - 1);
+// In 64 bits: a grid far beyond the capacity must not wrap to a count that passes the check.
+// Regression: tessellateWithSegments(sphere, 70000) overflowed int and went on to allocate.
+long long faceCount(const Grid& g) {
+  const long long n = static_cast<long long>(g.phi.size());
+  long long faces = n * (static_cast<long long>(g.ring.size()) - 1);
   if (g.ring.front().x() > 0) ++faces;
   if (g.ring.back().x() > 0) ++faces;
   return faces;
 }
 
-int vertexCount(const Grid& g) {
-  int count = 0;
-  for (const Vec2& r : g.ring) count += r.x() > 0 ? static_cast<int>(g.phi.size()) : 1;
+long long vertexCount(const Grid& g) {
+  long long count = 0;
+  for (const Vec2& r : g.ring) count += r.x() > 0 ? static_cast<long long>(g.phi.size()) : 1;
   return count;
 }
 
 bool fitsCapacity(const Grid& g) {
-  const int n = static_cast<int>(g.phi.size());
+  const long long n = static_cast<long long>(g.phi.size());
   const bool caps = g.ring.front().x() > 0 || g.ring.back().x() > 0;
   return vertexCount(g) <= kMaxPolyhedronVertices && faceCount(g) <= kMaxPolyhedronFaces &&
          (!caps || n <= kMaxFaceVertices);
