@@ -155,6 +155,24 @@ TEST(Overlap2DProperties, ClosureSwapAndBounds) {
 }
 
 // Edge cases: touching, collinear edges counted once, containment, identical polygons.
+// Edges shared by both polygons up to a tiny turn: two squares of side 2 offset by 1, B turned
+// by 1e-12 to 1e-9 rad: area 2 - O(angle) in both orders, closed up to the angle (the shared
+// edge is counted on A, with A's normal). Regression: at 1e-12 the shared top edge was dropped
+// by both (area 1, S_A + S_B = (0, -1)). The bound at the larger angles is the accuracy
+// measured there (5.7e-8 at 1e-9).
+TEST(Overlap2DEdgeCases, NearlySharedEdges) {
+  const ConvexPolygon Q = makeRectangle(Vec2(1, 1));
+  for (const double angle : {1e-12, -1e-12, 1e-10, 1e-9}) {
+    const Pose2 X(angle, Vec2(1, 0));
+    const double bound = std::abs(angle) < 1e-11 ? 1e-10 : 1e-7;
+    for (const bool swap : {false, true}) {
+      const Overlap2 o = swap ? computeOverlap2(Q, Q, X.inverse()) : computeOverlap2(Q, Q, X);
+      EXPECT_NEAR(o.area, 2.0, bound) << angle << " " << swap;
+      EXPECT_LE((o.S_A + o.S_B).norm(), bound) << angle << " " << swap;
+    }
+  }
+}
+
 TEST(Overlap2DEdgeCases, TouchingCollinearAndContained) {
   const ConvexPolygon A = makeRectangle(Vec2(0.5, 1.0 / 3));
   const ConvexPolygon B = makeRectangle(Vec2(0.2, 0.25));

@@ -290,6 +290,43 @@ TEST(Overlap3DEdgeCases, ContainedGivesNoAreaVector) {
   EXPECT_LE(same.S_A.norm(), 1e-12);
 }
 
+// Faces shared by both bodies up to a tiny turn, on the general path (hulls, not boxes): two
+// cubes of side 2 offset by 1, B turned by 1e-12 to 1e-9 rad about random axes, V = 4 up to
+// the turn, in both orders; and a tessellated ellipsoid on itself. The reference is the
+// geometry; the bounds are the documented accuracy (inside_rules.h), about 3x the worst
+// measured. Regression: the shared side faces were dropped by both bodies, V = 2.67 at 1e-12
+// and 7-30 % off at 1e-11, 5e-4 at 1e-9; the ellipsoid lost 0.5 % at 1e-9.
+TEST(Overlap3DEdgeCases, NearlySharedFacesOnTheGeneralPath) {
+  std::vector<Vec3> corners;
+  for (int i = 0; i < 8; ++i) corners.emplace_back(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
+  const ConvexPolyhedron H = makeConvexHull(corners);
+  ASSERT_FALSE(H.isBox);
+  const ConvexPolyhedron E = tessellate(ellipsoidShape(Vec3(1, 0.6, 0.4))).polyhedron;
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g;
+  for (const double angle : {1e-12, 1e-11, 1e-10, 1e-9}) {
+    double worstV = 0, worstSwap = 0, worstClosure = 0, worstE = 0;
+    for (int t = 0; t < 60; ++t) {
+      const Vec3 axis = Vec3(g(rng), g(rng), g(rng)).normalized();
+      const Pose3 X(rotationAbout(axis, angle), Vec3(1, 0, 0));
+      const Overlap3 ab = computeOverlap3(H, H, X), ba = computeOverlap3(H, H, X.inverse());
+      worstV = std::max(worstV, std::abs(ab.volume - 4.0) / 4.0);
+      worstSwap = std::max(worstSwap, std::abs(ab.volume - ba.volume) / 4.0);
+      worstClosure = std::max({worstClosure, (ab.S_A + ab.S_B).norm(), (ba.S_A + ba.S_B).norm()});
+      const Overlap3 e = computeOverlap3(E, E, Pose3(rotationAbout(axis, angle), Vec3::Zero()));
+      worstE = std::max(worstE, std::abs(e.volume - E.volume) / E.volume);
+    }
+    RecordProperty("worst_volume_error_at_" + std::to_string(angle), std::to_string(worstV));
+    EXPECT_LE(worstV, 3e-5) << angle;
+    EXPECT_LE(worstSwap, 5e-5) << angle;
+    EXPECT_LE(worstClosure, 1e-4) << angle;  // of a surface area 16
+    EXPECT_LE(worstE, 3e-5) << angle;
+    if (angle == 1e-12) {
+      EXPECT_LE(worstV, 1e-9);
+    }
+  }
+}
+
 // Near-parallel faces (1e-9 rad) and slivers: V is the wedge's analytic volume.
 TEST(Overlap3DEdgeCases, NearParallelFacesAndSlivers) {
   const Vec3 h(0.5, 0.4, 0.3);

@@ -28,11 +28,26 @@ struct RawPlane {
   double d;
   double signedDistance(const Vec3& x) const { return n.dot(x) - d; }
 };
+const Vec3& planeNormal(const RawPlane& p) { return p.n; }
+const Vec3& planeNormal(const Plane3& p) { return p.n; }
+double normalDot(const RawPlane& p, const Vec3& n) { return p.n.dot(n); }
+double normalDot(const Plane3& p, const Vec3& n) { return p.n.dot(n); }
 
-// Sutherland-Hodgman: the part of polygon `in` on the inside of `plane`, at most `cap` vertices
-// (a convex polygon gains at most one vertex per plane; the cap only guards round-off).
+// Where a polygon of unit normal n_f is cut by `plane` under `inside`: d = 0, or the rule's
+// threshold for nearly coplanar pairs (inside_rules.h). n_f = 0 keeps d = 0 (one-sided
+// paths, whose other side follows by closure).
 template <class Plane, class Inside>
-int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside) {
+double cutLevel(const Vec3& n_f, const Plane& plane, Inside inside) {
+  if (!(normalDot(plane, n_f) > 1.0 - 1e-12)) return 0.0;
+  return inside.threshold() * coplanarShare(n_f.cross(planeNormal(plane)).squaredNorm());
+}
+
+// Sutherland-Hodgman: the part of polygon `in` (unit normal n_f) on the inside of `plane`, at
+// most `cap` vertices (a convex polygon gains at most one vertex per plane; the cap only
+// guards round-off).
+template <class Plane, class Inside>
+int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside,
+                const Vec3& n_f) {
   int m = 0;
   Vec3 prev = in[n - 1];
   double dPrev = plane.signedDistance(prev);
@@ -42,8 +57,14 @@ int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, I
     const double dCur = plane.signedDistance(cur);
     const bool inCur = inside(dCur);
     if (inCur != inPrev) {
-      // The crossing of d = 0 on this edge; t is clamped for vertices inside the tolerance band.
-      const double t = std::clamp(dPrev / (dPrev - dCur), 0.0, 1.0);
+      // The crossing of the cut level on this edge; t is clamped for vertices inside the
+      // tolerance band.
+      // Only an edge whose ends differ by little can lie on a nearly coplanar face: |Δd| is at
+      // most the edge's length times the sine of the angle (inside_rules.h).
+      const double level = std::abs(dPrev - dCur) < kNearCoplanarDelta * inside.tol
+                               ? cutLevel(n_f, plane, inside)
+                               : 0.0;
+      const double t = std::clamp((dPrev - level) / (dPrev - dCur), 0.0, 1.0);
       out[m++] = prev + t * (cur - prev);
     }
     if (inCur) out[m++] = cur;
@@ -297,7 +318,7 @@ void clipFace(Vertex vertex, const int* idx, int nv, const Vec3& c, double r, co
   for (int i = 0; i < nv; ++i) cur[i] = vertex(idx[i]);
   int n = nv;
   for (int i = 0; i < nc && n >= 3; ++i) {
-    n = clipByPlane(cur, n, next, LargeScratch::kMaxClip, Q.plane(s.cut[i]), inside);
+    n = clipByPlane(cur, n, next, LargeScratch::kMaxClip, Q.plane(s.cut[i]), inside, normal);
     std::swap(cur, next);
   }
   if (n < 3) return;
@@ -643,7 +664,8 @@ uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t f
     while (any && n >= 3) {
       const int k = __builtin_ctzll(any);
       any &= any - 1;
-      n = clipByPlane(cur, n, next, 2 * kSmallFaces + 1, clipPlanes[k], inside);
+      n = clipByPlane(cur, n, next, 2 * kSmallFaces + 1, clipPlanes[k], inside,
+                      planeNormal(facePlanes[f]));
       std::swap(cur, next);
     }
     if (n >= 3) {
@@ -726,6 +748,8 @@ struct BoxPlane {
 BoxPlane boxPlane(int f, const Vec3& h) {
   return {f >> 1, (f & 1) ? 1.0 : -1.0, h[f >> 1]};
 }
+Vec3 planeNormal(const BoxPlane& p) { return p.sign * Vec3::Unit(p.axis); }
+double normalDot(const BoxPlane& p, const Vec3& n) { return p.sign * n[p.axis]; }
 
 // Bit f set when v lies outside box face f by the rule `inside`.
 template <class Inside>
@@ -871,17 +895,18 @@ void boxClipFaces(const ConvexPolyhedron& P, uint32_t faces, const BoxCorners& c
     Vec3* cur = odd ? buf : slot;
     Vec3* next = odd ? slot : buf;
     for (int i = 0; i < 4; ++i) cur[i] = corners.vertex(idx[i]);
+    const Vec3 normal = ((f & 1) ? 1.0 : -1.0) * R_QP.col(f >> 1);
     int n = 4;
     while (any && n >= 3) {
       const int k = __builtin_ctz(any);
       any &= any - 1;
-      n = clipByPlane(cur, n, next, BoxPolygons::kCap, boxPlane(k, hQ), inside);
+      n = clipByPlane(cur, n, next, BoxPolygons::kCap, boxPlane(k, hQ), inside, normal);
       std::swap(cur, next);
     }
     if (n < 3) continue;
     if (cur != slot) std::copy(cur, cur + n, slot);
     polys.size[polys.count] = n;
-    polys.normal[polys.count] = ((f & 1) ? 1.0 : -1.0) * R_QP.col(f >> 1);
+    polys.normal[polys.count] = normal;
     ++polys.count;
   }
 }
@@ -1014,7 +1039,8 @@ bool smallSideInBox(const ConvexPolyhedron& P, uint64_t faces, const Vec3* v, co
     for (int i = 0; i < nv; ++i) cur[i] = v[idx[i]];
     int n = nv;
     for (any &= 0x3f; any && n >= 3; any &= any - 1) {
-      n = clipByPlane(cur, n, next, kClip, boxPlane(__builtin_ctzll(any), hQ), inside);
+      n = clipByPlane(cur, n, next, kClip, boxPlane(__builtin_ctzll(any), hQ), inside,
+                      Vec3::Zero());
       std::swap(cur, next);
     }
     if (n < 3) continue;
@@ -1388,7 +1414,7 @@ Overlap3 computeOverlapHalfspace3(const ConvexPolyhedron& A, const Plane3& plane
     const int* idx = A.face(f);
     const int nv = A.faceSize(f);
     for (int i = 0; i < nv; ++i) bufA[i] = A.vertices[idx[i]];
-    const int n = clipByPlane(bufA, nv, bufB, kMaxFaceVertices + 1, plane, inside);
+    const int n = clipByPlane(bufA, nv, bufB, kMaxFaceVertices + 1, plane, inside, Vec3::Zero());
     if (n >= 3) integ.add(bufB, n, A.planes[f].n, sideA, query.volume);
   }
   if (query.volume) {

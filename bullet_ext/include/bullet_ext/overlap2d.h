@@ -15,7 +15,8 @@
 // moment: A's edges are then not clipped at all, and S_A, M_A follow by closure.
 //
 // Edge cases: as overlap3d.h, with edges for faces: 1. separated or touching: all zero;
-// 2. collinear edges with the same normal count once, on A; 3. contained: S = 0;
+// 2. collinear edges with the same normal count once, on A (2b: nearly collinear ones are
+// cut at the rules' thresholds, inside_rules.h); 3. contained: S = 0;
 // 4. tolerance kPlaneTolerance times the larger size; 5. without area only G_B is walked.
 #pragma once
 
