@@ -10,10 +10,11 @@
 // 2) is cut at the rules' own thresholds instead, d = tol for A and d = -tol for B: the
 // verdicts and the cuts then describe the regions {d <= tol} and {d < -tol}, which split the
 // shared face between the bodies. Other pairs keep the cut at d = 0, which is exact; that
-// includes opposite faces pressed together, where both belong to ∂O (a thin wedge). Between 1e-8 and 1e-7 rad the threshold fades
-// linearly in the angle, the same on both sides, so the split stays consistent and
-// continuous. Regression: two cubes offset by 1 with one turned by 1e-12 rad lost a 1 × 2
-// side face (V 2.67 for 4); a tessellated sphere turned by 1e-10 rad lost 5 % of its volume.
+// includes opposite faces pressed together, where both belong to ∂O (a thin wedge). Between 1e-8
+// and 1e-7 rad the threshold fades linearly in the angle, the same on both sides, so the split
+// stays consistent and continuous. Regression: two cubes offset by 1 with one turned by 1e-12 rad
+// lost a 1 × 2 side face (V 2.67 for 4); a tessellated sphere turned by 1e-10 rad lost 5 % of its
+// volume.
 #pragma once
 
 #include <cmath>
@@ -21,7 +22,7 @@
 namespace bullet_ext {
 
 // The share of the threshold for a face of unit normal n_f cut by a plane of unit normal n_g,
-// from c = n_f · n_g and the cross product's squared norm s2 (called only for |c| near 1).
+// from the cross product's squared norm s2 (called only for n_f · n_g near 1).
 // An edge of a face nearly coplanar with a plane (sine below 1.4e-6, where coplanarShare may be
 // nonzero) has its ends' distances within 1.4e-6 of its length, at most the tolerance's body
 // size (tol = kPlaneTolerance × size) twice: so within kNearCoplanarDelta × tol.
