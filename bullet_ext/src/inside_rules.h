@@ -21,13 +21,13 @@
 
 namespace bullet_ext {
 
-// The share of the threshold for a face of unit normal n_f cut by a plane of unit normal n_g,
-// from the cross product's squared norm s2 (called only for n_f · n_g near 1).
 // An edge of a face nearly coplanar with a plane (sine below 1.4e-6, where coplanarShare may be
 // nonzero) has its ends' distances within 1.4e-6 of its length, at most the tolerance's body
 // size (tol = kPlaneTolerance × size) twice: so within kNearCoplanarDelta × tol.
 inline constexpr double kNearCoplanarDelta = 4e6;
 
+// The share of the threshold for a face of unit normal n_f cut by a plane of unit normal n_g,
+// from the cross product's squared norm s2 (called only for n_f · n_g near 1).
 inline double coplanarShare(double s2) {
   constexpr double kFull = 1e-8, kNone = 1e-7;  // sin of the angle
   if (s2 <= kFull * kFull) return 1.0;
