@@ -368,8 +368,10 @@ void validateWorldContactDef(const WorldContactDef& d) {
     throw InvalidInput("def.refinementGap must be finite and not negative (0: automatic), got " +
                        num(d.refinementGap));
   }
-  if (static_cast<int>(d.method) < 0 || d.method > ContactMethod::Penetration)
-    throw InvalidInput("def.method is not a ContactMethod: " + std::to_string(static_cast<int>(d.method)));
+  if (static_cast<int>(d.method) < 0 || d.method > ContactMethod::Penetration) {
+    throw InvalidInput("def.method is not a ContactMethod: " +
+                       std::to_string(static_cast<int>(d.method)));
+  }
   if (static_cast<int>(d.selection) < 0 || d.selection > PairSelection::Filter) {
     throw InvalidInput("def.selection is not a PairSelection: " +
                        std::to_string(static_cast<int>(d.selection)));
