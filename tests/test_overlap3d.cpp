@@ -8,6 +8,7 @@
 #include "testing/test_shapes.h"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <utility>
 #include <vector>
@@ -316,7 +317,10 @@ TEST(Overlap3DEdgeCases, NearlySharedFacesOnTheGeneralPath) {
       const Overlap3 e = computeOverlap3(E, E, Pose3(rotationAbout(axis, angle), Vec3::Zero()));
       worstE = std::max(worstE, std::abs(e.volume - E.volume) / E.volume);
     }
-    RecordProperty("worst_volume_error_at_" + std::to_string(angle), std::to_string(worstV));
+    char key[64], value[32];
+    std::snprintf(key, sizeof key, "worst_volume_error_at_%.0e_rad", angle);
+    std::snprintf(value, sizeof value, "%.2e", worstV);
+    RecordProperty(key, value);
     EXPECT_LE(worstV, 3e-5) << angle;
     EXPECT_LE(worstSwap, 5e-5) << angle;
     EXPECT_LE(worstClosure, 1e-4) << angle;  // of a surface area 16

@@ -59,9 +59,10 @@
 //      counted once, on A's side (a face of B within the tolerance of A's plane is dropped).
 //      2b. Nearly so (within about 1e-7 rad): such pairs are cut at the inside rules' own
 //      thresholds, which split the shared face between the bodies (inside_rules.h). Measured
-//      on the general path, two cubes offset by half a side, one turned about random axes:
-//      V within 2e-13 at 1e-12 rad, 7e-6 at 1e-11, 1.4e-6 at 1e-10, 6e-8 at 1e-9
-//      (test_overlap3d NearlySharedFacesOnTheGeneralPath).
+//      on the general path, two hull cubes offset by half a side, one turned about 60 random
+//      axes: worst relative V error 2.9e-13 at 1e-12 rad, 1.3e-5 at 1e-11, 9.1e-7 at 1e-10,
+//      3.2e-7 at 1e-9 (`test_overlap3d --gtest_filter=*NearlyShared* --gtest_output=json`,
+//      its recorded properties).
 //   3. One body wholly inside the other, or identical bodies at identical poses: ∂O lies on
 //      one body, S_A = S_B = 0 and contained = true: no restoring force (the model's limit).
 //      3b. Large bodies with no face of one body near the other's bounds: one vertex decides
