@@ -35,6 +35,23 @@ inline double coplanarShare(double s2) {
   return (kNone - std::sqrt(s2)) / (kNone - kFull);
 }
 
+// The level at which a clip cuts an edge whose ends lie at dA and dB from the plane: 0, or the
+// rule's threshold for a nearly coplanar pair. angle(c, s2) gives the cosine and the squared
+// sine between the face's (edge's) and the plane's (line's) unit normals; it is asked only for
+// an edge whose ends differ by little (kNearCoplanarDelta), which most edges do not.
+// (Out of the clip loops: it is rarely reached.)
+template <class Inside, class Angle>
+[[gnu::noinline, gnu::cold]] double nearCoplanarLevel(Inside inside, Angle angle) {
+  double c = 0.0, s2 = 1.0;
+  angle(c, s2);
+  return c > 1.0 - 1e-12 ? inside.threshold() * coplanarShare(s2) : 0.0;
+}
+template <class Inside, class Angle>
+inline double cutLevel(double dA, double dB, Inside inside, Angle angle) {
+  return std::abs(dA - dB) < kNearCoplanarDelta * inside.tol ? nearCoplanarLevel(inside, angle)
+                                                             : 0.0;
+}
+
 struct InsideA {
   double tol;
   bool operator()(double d) const { return d <= tol; }

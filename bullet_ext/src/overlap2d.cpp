@@ -99,14 +99,12 @@ int clipEdges(const Vec2* verts, int nv, const Vec2* normals, const EdgeMask<W>&
           break;
         }
         if (ia && ib) continue;
-        // At d = 0, or at the rule's threshold for a nearly parallel line (inside_rules.h;
-        // only an edge whose ends differ by little can be one).
-        double level = 0.0;
-        if (__builtin_expect(std::abs(da - db) < kNearCoplanarDelta * inside.tol, 0) &&
-            normals[i].dot(lines[k].n) > 1.0 - 1e-12) {
+        // At d = 0, or at the rule's threshold for a nearly parallel line (inside_rules.h).
+        const double level = cutLevel(da, db, inside, [&](double& c, double& s2) {
+          c = normals[i].dot(lines[k].n);
           const double s = cross2(normals[i], lines[k].n);
-          level = inside.threshold() * coplanarShare(s * s);
-        }
+          s2 = s * s;
+        });
         const double t = std::clamp((da - level) / (da - db), 0.0, 1.0);
         if (ia) {
           if (t < t1) t1 = t;

@@ -30,21 +30,11 @@ struct RawPlane {
 };
 const Vec3& planeNormal(const RawPlane& p) { return p.n; }
 const Vec3& planeNormal(const Plane3& p) { return p.n; }
-double normalDot(const RawPlane& p, const Vec3& n) { return p.n.dot(n); }
-double normalDot(const Plane3& p, const Vec3& n) { return p.n.dot(n); }
-
-// Where a polygon of unit normal n_f is cut by `plane` under `inside`: d = 0, or the rule's
-// threshold for nearly coplanar pairs (inside_rules.h). n_f = 0 keeps d = 0 (one-sided
-// paths, whose other side follows by closure).
-template <class Plane, class Inside>
-double cutLevel(const Vec3& n_f, const Plane& plane, Inside inside) {
-  if (!(normalDot(plane, n_f) > 1.0 - 1e-12)) return 0.0;
-  return inside.threshold() * coplanarShare(n_f.cross(planeNormal(plane)).squaredNorm());
-}
 
 // Sutherland-Hodgman: the part of polygon `in` (unit normal n_f) on the inside of `plane`, at
 // most `cap` vertices (a convex polygon gains at most one vertex per plane; the cap only
-// guards round-off).
+// guards round-off). Cut at cutLevel (inside_rules.h); n_f = 0 always cuts at d = 0 (the
+// one-sided paths, whose other side follows by closure).
 template <class Plane, class Inside>
 int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside,
                 const Vec3& n_f) {
@@ -59,11 +49,11 @@ int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, I
     if (inCur != inPrev) {
       // The crossing of the cut level on this edge; t is clamped for vertices inside the
       // tolerance band.
-      // Only an edge whose ends differ by little can lie on a nearly coplanar face: |Δd| is at
-      // most the edge's length times the sine of the angle (inside_rules.h).
-      const double level = std::abs(dPrev - dCur) < kNearCoplanarDelta * inside.tol
-                               ? cutLevel(n_f, plane, inside)
-                               : 0.0;
+      const double level = cutLevel(dPrev, dCur, inside, [&](double& c, double& s2) {
+        const Vec3 n_g = planeNormal(plane);
+        c = n_f.dot(n_g);
+        s2 = n_f.cross(n_g).squaredNorm();
+      });
       const double t = std::clamp((dPrev - level) / (dPrev - dCur), 0.0, 1.0);
       out[m++] = prev + t * (cur - prev);
     }
@@ -749,7 +739,6 @@ BoxPlane boxPlane(int f, const Vec3& h) {
   return {f >> 1, (f & 1) ? 1.0 : -1.0, h[f >> 1]};
 }
 Vec3 planeNormal(const BoxPlane& p) { return p.sign * Vec3::Unit(p.axis); }
-double normalDot(const BoxPlane& p, const Vec3& n) { return p.sign * n[p.axis]; }
 
 // Bit f set when v lies outside box face f by the rule `inside`.
 template <class Inside>
