@@ -3,6 +3,7 @@ add_library(bullet_ext
   src/polyhedron.cpp
   src/polygon.cpp
   src/overlap3d.cpp
+  src/prism_overlap.cpp
   src/overlap2d.cpp
   src/potential.cpp
   src/contact.cpp

@@ -14,6 +14,7 @@ function(bullet_ext_test name)
 endfunction()
 
 bullet_ext_test(test_overlap3d)
+bullet_ext_test(test_prism_overlap)
 bullet_ext_test(test_overlap2d)
 bullet_ext_test(test_contact)
 bullet_ext_test(test_shapes)

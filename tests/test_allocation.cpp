@@ -1,6 +1,9 @@
 // The kernels make no heap allocation per call: a counting global operator new proves it.
 #include <bullet_ext/contact.h>
+#include <bullet_ext/tessellation.h>
 #include <gtest/gtest.h>
+
+#include "../bullet_ext/src/overlap3d_paths.h"
 
 #include "testing/counting_new.h"
 #include "testing/test_shapes.h"
@@ -18,6 +21,13 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
   const ConvexPolyhedron L1 = testing::randomHull(rng, 400), L2 = testing::randomHull(rng, 300);
   std::vector<Pose3> posesL;
   for (int i = 0; i < 10; ++i) posesL.push_back(testing::overlappingPose(rng, L1, L2, 1e-3, 0.3));
+  // Crossed tessellated cylinders take the crossed-prism path (checked below).
+  const ConvexPolyhedron cyl = tessellateWithSegments(cylinderShape(0.3, 0.6), 48).polyhedron;
+  std::vector<Pose3> posesC;
+  for (int i = 0; i < 10; ++i) {
+    const Mat3 R = Eigen::AngleAxisd(0.3 + 0.1 * i, Vec3::UnitY()).toRotationMatrix();
+    posesC.emplace_back(R, Vec3(0.01 * i, 0.6 - 0.002 * (i + 1), 0.02));
+  }
   std::vector<Pose3> poses3;
   std::vector<Pose2> poses2;
   for (int i = 0; i < 50; ++i) {
@@ -40,8 +50,11 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
       sink += provablySeparated3(A, B, poses3[i]) ? 1 : 0;
     }
     for (const Pose3& X : posesL) sink += computeContact3(L1, Pose3(), L2, X, def).force_on_A.norm();
+    for (const Pose3& X : posesC)
+      sink += computeContact3(cyl, Pose3(), cyl, X, def).force_on_A.norm();
   }
   const long after = testing::g_allocations.load();
+  EXPECT_EQ(internal::crossedPrismCount(), 20);
   EXPECT_GT(sink, 0.0);
   EXPECT_EQ(after - before, 0) << "heap allocations in the kernels";
   // The counter works: building a shape does allocate.

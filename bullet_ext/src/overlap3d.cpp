@@ -17,7 +17,9 @@
 #endif
 
 #include "inside_rules.h"
+#include "overlap3d_finish.h"
 #include "overlap3d_paths.h"
+#include "prism_overlap.h"
 
 namespace bullet_ext {
 namespace {
@@ -184,29 +186,8 @@ bool boxMeetsBounds(const Vec3& c, const Vec3& e, const ConvexPolyhedron& P) {
 Overlap3 finishOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
                        const OverlapQuery3& query, const Integrator& integ, const SideSums& sideA,
                        const SideSums& sideB) {
-  Overlap3 out;
-  if (query.volume) {
-    if (!(integ.V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
-    out.volume = integ.V;
-    out.p_AC_A = integ.ref + integ.firstMoment / integ.V;
-    out.S_A = sideA.S;
-    out.M_A = integ.ref.cross(sideA.S) + sideA.M;
-    const double total = sideA.area + sideB.area;
-    out.contained = sideA.area <= 1e-12 * total || sideB.area <= 1e-12 * total;
-  } else {
-    const double size = std::min(A.size, B.size);
-    if (!(sideB.area > kTouchingVolume * size * size)) return out;
-  }
-  out.overlapping = true;
-  out.S_B = sideB.S;
-  out.M_B = integ.ref.cross(sideB.S) + sideB.M;
-  out.area_A = sideA.area;
-  out.area_B = sideB.area;
-  if (!query.volume) {
-    out.S_A = -out.S_B;
-    out.M_A = -out.M_B;
-  }
-  return out;
+  return internal::finishOverlap3(A, B, query, integ.ref, integ.V, integ.firstMoment,
+                                  {sideA.S, sideA.M, sideA.area}, {sideB.S, sideB.M, sideB.area});
 }
 
 // The listed faces of one body, packed for the pair loops: ball centre and radius, the half
@@ -1347,12 +1328,46 @@ Overlap3 boxBoxOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, con
   return finishOverlap(A, B, query, integ, sideA, sideB);
 }
 
+// Calls on this thread that took the crossed-prism path (internal::crossedPrismCount), and the
+// path's switch (internal::setCrossedPrismPath).
+thread_local long tCrossedPrism = 0;
+bool gCrossedPrismPath = true;
+
 LargeScratch& largeScratch() {
   static thread_local LargeScratch s;
   return s;
 }
 
 }  // namespace
+
+Overlap3 internal::finishOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B,
+                                  const OverlapQuery3& query, const Vec3& ref, double V,
+                                  const Vec3& firstMoment, const SideTotals& sideA,
+                                  const SideTotals& sideB) {
+  Overlap3 out;
+  if (query.volume) {
+    if (!(V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
+    out.volume = V;
+    out.p_AC_A = ref + firstMoment / V;
+    out.S_A = sideA.S;
+    out.M_A = ref.cross(sideA.S) + sideA.M;
+    const double total = sideA.area + sideB.area;
+    out.contained = sideA.area <= 1e-12 * total || sideB.area <= 1e-12 * total;
+  } else {
+    const double size = std::min(A.size, B.size);
+    if (!(sideB.area > kTouchingVolume * size * size)) return out;
+  }
+  out.overlapping = true;
+  out.S_B = sideB.S;
+  out.M_B = ref.cross(sideB.S) + sideB.M;
+  out.area_A = sideA.area;
+  out.area_B = sideB.area;
+  if (!query.volume) {
+    out.S_A = -out.S_B;
+    out.M_A = -out.M_B;
+  }
+  return out;
+}
 
 long internal::volumeBoundApartCount() {
   return gVolumeBoundApart.load(std::memory_order_relaxed);
@@ -1372,6 +1387,14 @@ long internal::boxTetraCount(internal::BoxTetraKind kind) {
 
 void internal::setBoxTetraPath(bool enabled) {
   gBoxTetraPath = enabled;
+}
+
+long internal::crossedPrismCount() {
+  return tCrossedPrism;
+}
+
+void internal::setCrossedPrismPath(bool enabled) {
+  gCrossedPrismPath = enabled;
 }
 
 void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {
@@ -1459,6 +1482,14 @@ Overlap3 computeOverlap3(const ConvexPolyhedron& A, const ConvexPolyhedron& B, c
   if (boundsApart(A, B, X_AB)) return {};
   const double tol = kPlaneTolerance * std::max(A.size, B.size);
   if (A.isBox && B.isBox) return boxBoxOverlap(A, B, X_AB, query, tol);
+  // Two prisms whose axes cross: slices instead of clipping, when O keeps off their caps.
+  if (gCrossedPrismPath && A.numPrismAxes > 0 && B.numPrismAxes > 0) {
+    Overlap3 o;
+    if (internal::crossedPrismOverlap(A, B, X_AB, query, o)) {
+      ++tCrossedPrism;
+      return o;
+    }
+  }
   if (isSmall(A) && isSmall(B)) return smallOverlap(A, B, X_AB, query, tol);
   return overlapClipped(A, B, X_AB, query, tol, largeScratch(), true);
 }

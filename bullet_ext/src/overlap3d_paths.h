@@ -35,4 +35,10 @@ void setBoxTetraPath(bool enabled);
 // closure failed), since the program started.
 long boxSmallBothSidesCount();
 
+// How many calls on the calling thread took the crossed-prism path (prism_overlap.h) since the
+// thread started. setCrossedPrismPath(false) sends those pairs down the general path, the
+// reference that the tests compare it with; not for use while other threads run the kernel.
+long crossedPrismCount();
+void setCrossedPrismPath(bool enabled);
+
 }  // namespace bullet_ext::internal

@@ -131,6 +131,36 @@ void validateLength(double x, const std::string& what) {
   }
 }
 
+// Right prisms: F = m + 2 faces and V = 2m vertices, two opposite faces of m vertices holding
+// every vertex, and every other face parallel to their normal. At most three axes (a box's).
+namespace {
+void findPrismAxes(ConvexPolyhedron& P) {
+  P.numPrismAxes = 0;
+  const int F = P.numFaces(), m = F - 2;
+  if (m < 3 || P.numVertices() != 2 * m) return;
+  constexpr double kParallel = 1e-12;
+  const double tol = 1e-12 * P.size;
+  for (int top = 0; top < F && P.numPrismAxes < 3; ++top) {
+    if (P.faceSize(top) != m) continue;
+    const Vec3& a = P.planes[top].n;
+    // The opposite cap, each axis once (from its lower-numbered cap).
+    int bottom = -1;
+    for (int g = top + 1; g < F && bottom < 0; ++g)
+      if (P.faceSize(g) == m && P.planes[g].n.dot(a) < -1.0 + kParallel) bottom = g;
+    if (bottom < 0) continue;
+    bool prism = true;
+    for (int f = 0; f < F && prism; ++f)
+      if (f != top && f != bottom) prism = std::abs(P.planes[f].n.dot(a)) <= kParallel;
+    const double hi = P.planes[top].d, lo = -P.planes[bottom].d;
+    for (int i = 0; i < P.numVertices() && prism; ++i) {
+      const double x = a.dot(P.vertices[i]);
+      prism = std::abs(x - hi) <= tol || std::abs(x - lo) <= tol;
+    }
+    if (prism) P.prismAxes[P.numPrismAxes++] = {a, top, lo, hi};
+  }
+}
+}  // namespace
+
 // Volume and centroid: cones from a vertex to every face, fanned into tetrahedra; then the
 // bounding box and sphere, and a bounding sphere per face centred on its vertex box.
 void computeDerivedData(ConvexPolyhedron& P) {
@@ -182,6 +212,7 @@ void computeDerivedData(ConvexPolyhedron& P) {
     P.faceHalfExtents[f] = 0.5 * (fhi - flo);
     P.maxFaceSize = std::max(P.maxFaceSize, P.faceSize(f));
   }
+  findPrismAxes(P);
 }
 
 ConvexPolyhedron makePolyhedronFromFaces(const std::vector<Vec3>& vertices,

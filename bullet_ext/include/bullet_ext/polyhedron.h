@@ -61,6 +61,18 @@ struct ConvexPolyhedron {
   // Made by makeBox: centred on the body origin, axis-aligned, vertex i at (±h) by the bits of
   // i (x, y, z), faces -x, +x, -y, +y, -z, +z in that order.
   bool isBox = false;
+  // Right prisms (computeDerivedData): the body is a prism along prismAxes[k].axis when face
+  // `top` (outward normal axis) and the face opposite it hold every vertex and every other face
+  // is parallel to the axis (normals within 1e-12, vertices within 1e-12 of the size). The
+  // cross-section is face top's polygon, and the caps lie at axis·x = lo and hi. Tessellated
+  // cylinders have one axis, boxes three. The overlap kernel reads them for crossed prisms.
+  struct PrismAxis {
+    Vec3 axis = Vec3::UnitZ();
+    int top = 0;
+    double lo = 0.0, hi = 0.0;
+  };
+  int numPrismAxes = 0;
+  PrismAxis prismAxes[3];
 
   int numVertices() const { return static_cast<int>(vertices.size()); }
   int numFaces() const { return static_cast<int>(planes.size()); }
