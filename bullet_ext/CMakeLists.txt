@@ -23,6 +23,18 @@ add_library(bullet_ext
   src/penetration.cpp
 )
 add_library(bullet_ext::bullet_ext ALIAS bullet_ext)
+# Branches kept within 32-byte boundaries on x86-64 (GNU as). Since Intel's microcode fix for the
+# jump-conditional-code erratum, a jump that crosses or ends on such a boundary leaves the
+# decoded-instruction cache, so the kernels' speed changed with unrelated edits elsewhere in the
+# binary: the same box-box kernel took 279 ns in one benchmark binary and 366 ns in another, and
+# 285 ns in both with this option (README, "Kernel speed").
+include(CheckCXXCompilerFlag)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  check_cxx_compiler_flag("-Wa,-mbranches-within-32B-boundaries" BULLET_EXT_HAVE_BRANCH_ALIGN)
+  if(BULLET_EXT_HAVE_BRANCH_ALIGN)
+    target_compile_options(bullet_ext PRIVATE "-Wa,-mbranches-within-32B-boundaries")
+  endif()
+endif()
 # Convex decomposition of closed triangle meshes: Bullet's HACD (Debian libbullet-extras-dev).
 find_library(BULLET_EXT_HACD_LIBRARY NAMES HACD-float64 HACD REQUIRED)
 target_include_directories(bullet_ext PUBLIC

@@ -259,6 +259,13 @@ TEST(PrismOverlap, DegenerateCasesFallBack) {
   const Overlap3 o = computeOverlap3(cyl, cyl, X_AB);
   EXPECT_EQ(internal::crossedPrismCount(), before);
   EXPECT_TRUE(o.overlapping);
+  // A pose with a NaN, crossed: no path, no crash, no volume.
+  for (int k = 0; k < 3; ++k) {
+    Pose3 X(rotationAbout(Vec3::UnitY(), M_PI / 2), Vec3(0.1, 0.55, 0.0));
+    X.p[k] = std::nan("");
+    EXPECT_FALSE(computeOverlap3(cyl, cyl, X).volume > 0.0) << k;
+  }
+  EXPECT_EQ(internal::crossedPrismCount(), before);
 }
 
 // Apart along the common normal, though the bounding boxes overlap: no overlap, from the path

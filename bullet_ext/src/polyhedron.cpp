@@ -156,7 +156,34 @@ void findPrismAxes(ConvexPolyhedron& P) {
       const double x = a.dot(P.vertices[i]);
       prism = std::abs(x - hi) <= tol || std::abs(x - lo) <= tol;
     }
-    if (prism) P.prismAxes[P.numPrismAxes++] = {a, top, lo, hi};
+    if (!prism) continue;
+    ConvexPolyhedron::PrismAxis& pa = P.prismAxes[P.numPrismAxes++];
+    pa.axis = a;
+    pa.top = top;
+    pa.lo = lo;
+    pa.hi = hi;
+    // Any unit p1 across the axis, p2 = axis × p1.
+    const Vec3 t = std::abs(a.x()) < 0.6 ? Vec3::UnitX() : Vec3::UnitY();
+    pa.p1 = (t - t.dot(a) * a).normalized();
+    pa.p2 = a.cross(pa.p1);
+    pa.sectionX.clear();
+    pa.sectionY.clear();
+    pa.edgeLength.clear();
+    for (int i = 0; i < m; ++i) {
+      const Vec3& v = P.vertices[P.face(top)[i]];
+      pa.sectionX.push_back(pa.p1.dot(v));
+      pa.sectionY.push_back(pa.p2.dot(v));
+      pa.edgeLength.push_back((P.vertices[P.face(top)[(i + 1) % m]] - v).norm());
+    }
+    // The centre of the section's bounding box in (p1, p2), and the farthest vertex from it.
+    const auto [xlo, xhi] = std::minmax_element(pa.sectionX.begin(), pa.sectionX.end());
+    const auto [ylo, yhi] = std::minmax_element(pa.sectionY.begin(), pa.sectionY.end());
+    const double cx = 0.5 * (*xlo + *xhi), cy = 0.5 * (*ylo + *yhi);
+    pa.sectionCenter = cx * pa.p1 + cy * pa.p2;
+    pa.sectionRadius = 0.0;
+    for (int i = 0; i < m; ++i)
+      pa.sectionRadius =
+          std::max(pa.sectionRadius, std::hypot(pa.sectionX[i] - cx, pa.sectionY[i] - cy));
   }
 }
 }  // namespace

@@ -30,6 +30,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "overlap3d_finish.h"
 
@@ -44,78 +45,157 @@ constexpr double kMinSine = 0.05;
 constexpr double kMargin = 1e-9;
 
 // A prism's section in the slicing frame: vertex i at (u_i, z_i), in the order of the top face
-// (counter-clockwise about the axis, which is clockwise in (u, z): e × n = -axis).
+// (counter-clockwise about the axis, which is clockwise in (u, z): e × n = -axis); lo and hi
+// index a lowest and a highest vertex.
 struct Section {
-  int n = 0;
+  int n = 0, lo = 0, hi = 0;
+  const double* length = nullptr;  // edge i's, from vertex i to i + 1
   double u[kMaxFaceVertices], z[kMaxFaceVertices];
+  double zmin() const { return z[lo]; }
+  double zmax() const { return z[hi]; }
 };
 
-// The slab [l, r] the section covers at each of its vertex heights, ascending (strictly).
+// The slab [l, r] the section covers at each of its vertex heights in [zlo, zhi], ascending,
+// from zlo to zhi; and the section's edges that meet those heights: those across the axes at
+// zlo (bottom) and zhi (top), and each chain's in ascending order. Edge i runs from vertex i to
+// vertex i + 1.
 struct Slabs {
+  static constexpr int kCap = kMaxFaceVertices + 2;  // the vertices' heights, zlo and zhi
   int count = 0;
-  double z[kMaxFaceVertices], l[kMaxFaceVertices], r[kMaxFaceVertices];
-  double zmin() const { return z[0]; }
-  double zmax() const { return z[count - 1]; }
+  double z[kCap], l[kCap], r[kCap];
+  double inv[kCap];                                              // 1 / (z[k + 1] - z[k])
+  int bottomFirst = 0, bottomEnd = 0, topFirst = 0, topEnd = 0;  // runs of edges, i != end
+  int chainCount[2] = {0, 0};
+  int chain[2][kMaxFaceVertices];
 };
 
-void makeSection(const ConvexPolyhedron& P, int k, const Mat3& R, const Vec3& t, const Vec3& e,
+// False when the heights are not finite (a pose with NaN): the general path answers.
+bool makeSection(const ConvexPolyhedron& P, int k, const Mat3& R, const Vec3& t, const Vec3& e,
                  const Vec3& n, Section& s) {
-  // u = e·(R v + t), z = n·(R v + t): the directions turned into P's frame once.
+  // u = e·(R v + t), z = n·(R v + t), with v = x p1 + y p2 + (axis·v) axis and e, n across the
+  // axis: two products per vertex, over the stored coordinates (the loop vectorises).
+  const ConvexPolyhedron::PrismAxis& pa = P.prismAxes[k];
   const Vec3 e_P = R.transpose() * e, n_P = R.transpose() * n;
-  const double e0 = e.dot(t), n0 = n.dot(t);
-  const int top = P.prismAxes[k].top;
-  const int* idx = P.face(top);
-  s.n = P.faceSize(top);
-  for (int i = 0; i < s.n; ++i) {
-    const Vec3& v = P.vertices[idx[i]];
-    s.u[i] = e_P.dot(v) + e0;
-    s.z[i] = n_P.dot(v) + n0;
+  const double e1 = e_P.dot(pa.p1), e2 = e_P.dot(pa.p2), e0 = e.dot(t);
+  const double n1 = n_P.dot(pa.p1), n2 = n_P.dot(pa.p2), n0 = n.dot(t);
+  const double* __restrict x = pa.sectionX.data();
+  const double* __restrict y = pa.sectionY.data();
+  double* __restrict u = s.u;
+  double* __restrict z = s.z;
+  const int count = static_cast<int>(pa.sectionX.size());
+  s.n = count;
+  s.length = pa.edgeLength.data();
+  for (int i = 0; i < count; ++i) {
+    u[i] = e1 * x[i] + e2 * y[i] + e0;
+    z[i] = n1 * x[i] + n2 * y[i] + n0;
   }
+  // The heights' range, four running minima and maxima so that the comparisons overlap.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double lo[4] = {kInf, kInf, kInf, kInf}, hi[4] = {-kInf, -kInf, -kInf, -kInf};
+  int i = 0;
+  for (; i + 4 <= count; i += 4) {
+    for (int j = 0; j < 4; ++j) {
+      lo[j] = z[i + j] < lo[j] ? z[i + j] : lo[j];
+      hi[j] = z[i + j] > hi[j] ? z[i + j] : hi[j];
+    }
+  }
+  for (; i < count; ++i) {
+    lo[0] = z[i] < lo[0] ? z[i] : lo[0];
+    hi[0] = z[i] > hi[0] ? z[i] : hi[0];
+  }
+  const double zmin = std::min(std::min(lo[0], lo[1]), std::min(lo[2], lo[3]));
+  const double zmax = std::max(std::max(hi[0], hi[1]), std::max(hi[2], hi[3]));
+  // A lowest and a highest vertex.
+  if (!(std::abs(zmin) <= kMaxLength && std::abs(zmax) <= kMaxLength)) return false;
+  int kLo = 0, kHi = 0;
+  while (z[kLo] != zmin) ++kLo;
+  while (z[kHi] != zmax) ++kHi;
+  s.lo = kLo;
+  s.hi = kHi;
+  return true;
 }
 
-// The section's two chains from its lowest to its highest vertices, merged by height. Each chain
-// starts at its own end of the lowest run of vertices (a bottom edge across the axis has both)
-// and stops at the first highest vertex, so that the slab at a run's height spans the run.
-void makeSlabs(const Section& s, Slabs& out) {
-  const int n = s.n;
-  int lo = 0, hi = 0;
-  for (int i = 1; i < n; ++i) {
-    if (s.z[i] < s.z[lo]) lo = i;
-    if (s.z[i] > s.z[hi]) hi = i;
+// One of the section's two monotone chains from its lowest to its highest vertices: vertex k is
+// first + k·step (cyclically), k = 0 .. length. Chain F runs forwards from the forward end of
+// the lowest run of vertices (a bottom edge across the axes has two) to the first highest
+// vertex; chain B backwards from the run's other end to the highest run's other end. So the
+// slab at a run's height spans the run.
+struct Chain {
+  const Section& s;
+  int first, step, length;
+  int vertex(int k) const {
+    const int i = first + step * k;
+    return i < 0 ? i + s.n : i >= s.n ? i - s.n : i;
   }
-  const double zmin = s.z[lo], zmax = s.z[hi];
+  double z(int k) const { return s.z[vertex(k)]; }
+  // The edge from vertex k to k + 1, numbered in the section's order.
+  int edge(int k) const { return step > 0 ? vertex(k) : vertex(k + 1); }
+  // u at height z on segment k (z within it).
+  double u(int k, double h) const {
+    const int i = vertex(k), j = vertex(k + 1);
+    const double dz = s.z[j] - s.z[i];
+    const double t = dz > 0.0 ? std::clamp((h - s.z[i]) / dz, 0.0, 1.0) : 0.0;
+    return s.u[i] + t * (s.u[j] - s.u[i]);
+  }
+  // The last segment that starts at or below h (binary search: z rises along the chain).
+  int segmentAt(double h) const {
+    int a = 0, b = length;
+    while (b - a > 1) {
+      const int m = (a + b) / 2;
+      (z(m) <= h ? a : b) = m;
+    }
+    return a;
+  }
+};
+
+// The two chains merged by height over [zlo, zhi] (zmin ≤ zlo < zhi ≤ zmax), from a binary
+// search for zlo on each, so that the cost follows the heights O spans.
+void makeSlabs(const Section& s, double zlo, double zhi, Slabs& out) {
+  const int n = s.n;
   const auto next = [n](int i) { return i + 1 == n ? 0 : i + 1; };
   const auto prev = [n](int i) { return i == 0 ? n - 1 : i - 1; };
-  int f = lo, b = lo;
-  for (int k = 0; k < n && s.z[next(f)] == zmin; ++k) f = next(f);
-  for (int k = 0; k < n && s.z[prev(b)] == zmin; ++k) b = prev(b);
-  // Walk both chains upwards: f forwards, b backwards; their next vertices are nf, nb.
-  int nf = f, nb = b;
-  double z = zmin;
+  const double zmin = s.zmin(), zmax = s.zmax();
+  // The ends of the lowest and highest runs.
+  int f0 = s.lo, b0 = s.lo, fT = s.hi, bT = s.hi;
+  for (int k = 0; k < n && s.z[next(f0)] == zmin; ++k) f0 = next(f0);
+  for (int k = 0; k < n && s.z[prev(b0)] == zmin; ++k) b0 = prev(b0);
+  for (int k = 0; k < n && s.z[prev(fT)] == zmax; ++k) fT = prev(fT);
+  for (int k = 0; k < n && s.z[next(bT)] == zmax; ++k) bT = next(bT);
+  const Chain F{s, f0, 1, (fT - f0 + n) % n}, B{s, b0, -1, (b0 - bT + n) % n};
   out.count = 0;
-  for (int guard = 0; guard < 2 * n; ++guard) {
-    // Advance each chain past the vertices at or below z.
-    while (s.z[nf] <= z && s.z[nf] < zmax) {
-      f = nf;
-      nf = next(nf);
-    }
-    while (s.z[nb] <= z && s.z[nb] < zmax) {
-      b = nb;
-      nb = prev(nb);
-    }
-    const auto at = [&s, z](int i, int j) {
-      if (s.z[j] <= z) return s.u[j];
-      const double dz = s.z[j] - s.z[i];
-      return dz > 0.0 ? s.u[i] + (z - s.z[i]) / dz * (s.u[j] - s.u[i]) : s.u[i];
-    };
-    const double uf = z == zmin ? s.u[f] : at(f, nf), ub = z == zmin ? s.u[b] : at(b, nb);
-    out.z[out.count] = z;
-    out.l[out.count] = std::min(uf, ub);
-    out.r[out.count] = std::max(uf, ub);
-    ++out.count;
-    if (z >= zmax) break;
-    z = std::min(s.z[nf], s.z[nb]);
+  // Edges across the axes at the lowest or highest height, when O reaches it (empty runs
+  // otherwise).
+  out.bottomFirst = out.bottomEnd = out.topFirst = out.topEnd = 0;
+  if (zmin >= zlo) {
+    out.bottomFirst = b0;
+    out.bottomEnd = f0;
   }
+  if (zmax <= zhi) {
+    out.topFirst = fT;
+    out.topEnd = bT;
+  }
+  int kF = F.segmentAt(zlo), kB = B.segmentAt(zlo);
+  int* edgesF = out.chain[0];
+  int* edgesB = out.chain[1];
+  int nF = 0, nB = 0;
+  edgesF[nF++] = F.edge(kF);
+  edgesB[nB++] = B.edge(kB);
+  for (double z = zlo;;) {
+    // Each chain's segment holding z: the last that starts at or below it.
+    while (kF + 1 < F.length && F.z(kF + 1) <= z) edgesF[nF++] = F.edge(++kF);
+    while (kB + 1 < B.length && B.z(kB + 1) <= z) edgesB[nB++] = B.edge(++kB);
+    const double uF = F.u(kF, z), uB = B.u(kB, z);
+    out.z[out.count] = z;
+    out.l[out.count] = std::min(uF, uB);
+    out.r[out.count] = std::max(uF, uB);
+    ++out.count;
+    if (z >= zhi) break;
+    // The next vertex height on either chain, or zhi (z < zhi ≤ zmax, so z rises).
+    z = std::min({F.z(kF + 1), B.z(kB + 1), zhi});
+  }
+  out.chainCount[0] = nF;
+  out.chainCount[1] = nB;
+  for (int k = 0; k + 1 < out.count; ++k) out.inv[k] = 1.0 / (out.z[k + 1] - out.z[k]);
 }
 
 // The slab at height z (within the section's heights), for heights visited in ascending order.
@@ -124,20 +204,21 @@ struct SlabCursor {
   int k = 0;
   void at(double z, double& l, double& r) {
     while (k + 2 < s.count && s.z[k + 1] <= z) ++k;
-    const double z0 = s.z[k], z1 = s.z[k + 1];
-    const double t = std::clamp((z - z0) / (z1 - z0), 0.0, 1.0);
+    const double t = std::clamp((z - s.z[k]) * s.inv[k], 0.0, 1.0);
     l = s.l[k] + t * (s.l[k + 1] - s.l[k]);
     r = s.r[k] + t * (s.r[k + 1] - s.r[k]);
   }
 };
 
-// The slicing frame and the pair's constants.
+// The slicing frame and the pair's constants. The sums are taken relative to the reference
+// point ref, at height zr with e_A·ref = gAr and e_B·ref = gBr: the middle of O's lowest slice.
 struct Frame {
   Vec3 n, eA, eB, ref;
-  double c, s, inv_s2;
-  // The point at height z with e_A·p = gA and e_B·p = gB, relative to ref.
-  Vec3 point(double z, double gA, double gB) const {
-    return z * n + ((gA - c * gB) * inv_s2) * eA + ((gB - c * gA) * inv_s2) * eB - ref;
+  double c, s, inv_s, inv_s2;
+  double zr = 0.0, gAr = 0.0, gBr = 0.0;
+  // The vector with n, e_A and e_B components z, gA and gB (in the sense of the dot products).
+  Vec3 vector(double z, double gA, double gB) const {
+    return z * n + ((gA - c * gB) * inv_s2) * eA + ((gB - c * gA) * inv_s2) * eB;
   }
 };
 
@@ -147,108 +228,176 @@ struct FaceSums {
   double area = 0.0;
 };
 
-// The faces of one body (its section `own`) inside the other (its slabs `other`), between the
-// heights zlo and zhi. ownIsA: the body is A (its faces' points have e_A·p = u, e_B·p = m_B).
-void faceSums(const Section& own, const Slabs& other, const Frame& fr, const Vec3& e_own,
-              bool ownIsA, double zlo, double zhi, FaceSums& out) {
-  const auto point = [&](double z, double u, double m) {
-    return ownIsA ? fr.point(z, u, m) : fr.point(z, m, u);
-  };
-  const double* bz = other.z;
-  for (int i = 0; i < own.n; ++i) {
-    const int j = i + 1 == own.n ? 0 : i + 1;
-    const double z0 = own.z[i], z1 = own.z[j], u0 = own.u[i], u1 = own.u[j];
-    const double za = std::max(std::min(z0, z1), zlo), zb = std::min(std::max(z0, z1), zhi);
-    if (za > zb) continue;
-    const double du = u1 - u0, dz = z1 - z0;
-    const double L = std::sqrt(du * du + dz * dz);
-    // Outward normal: the section is clockwise in (u, z).
-    const Vec3 nu = (-dz / L) * e_own + (du / L) * fr.n;
-    double a = 0.0;
-    Vec3 am = Vec3::Zero();  // ∫ (p - ref) dA
-    if (dz == 0.0) {
-      // Across the axes: one parallelogram.
-      double l, r;
-      SlabCursor cur{other};
-      cur.at(z0, l, r);
-      a = L * (r - l) / fr.s;
-      am = a * point(z0, 0.5 * (u0 + u1), 0.5 * (l + r));
-    } else {
-      if (za == zb) continue;
-      // The pieces between the other body's vertex heights in (za, zb).
-      SlabCursor cur{other};
-      int k = static_cast<int>(std::upper_bound(bz, bz + other.count, za) - bz);
-      cur.k = std::max(0, std::min(k - 1, other.count - 2));
-      const auto sample = [&](double z, double& w, Vec3& p) {
-        double l, r;
-        cur.at(z, l, r);
-        w = r - l;
-        const double t = std::clamp((z - z0) / dz, 0.0, 1.0);
-        p = point(z, u0 + t * du, 0.5 * (l + r));
-        return t;
-      };
-      double w0, w1;
-      Vec3 p0, p1;
-      double t0 = sample(za, w0, p0);
+// The faces of one body (its section `own`, the edges listed in ownSlabs) inside the other (its
+// slabs `other`), between the heights zlo and zhi. ownIsA: the body is A (its faces' points have
+// e_A·p = u, e_B·p = m of B's slab). Per face the integrals run in the frame's scalars, height z,
+// u and the other slab's middle m relative to ref's, each linear on a piece, and turn into a
+// vector once.
+class FaceIntegrator {
+ public:
+  FaceIntegrator(const Section& own, const Slabs& other, const Frame& fr, const Vec3& e_own,
+                 bool ownIsA, FaceSums& out)
+      : own_(own),
+        other_(other),
+        fr_(fr),
+        e_own_(e_own),
+        ownIsA_(ownIsA),
+        out_(out),
+        ur_(ownIsA ? fr.gAr : fr.gBr),
+        mr_(ownIsA ? fr.gBr : fr.gAr) {}
+
+  // An edge across the axes at the other body's breakpoint k (0: zlo, count - 1: zhi): one
+  // parallelogram, centred at the edge's middle.
+  void flat(int i, int k) {
+    const int j = i + 1 == own_.n ? 0 : i + 1;
+    const double w = other_.r[k] - other_.l[k], m = 0.5 * (other_.l[k] + other_.r[k]);
+    add(i, j, w, w * (own_.z[i] - fr_.zr), w * (0.5 * (own_.u[i] + own_.u[j]) - ur_),
+        w * (m - mr_));
+  }
+
+  // A chain's edges in ascending order of height, clipped to [zlo, zhi]: the pieces between the
+  // other body's breakpoints, one pointer walking up them. Simpson's rule on the quadratic
+  // products, with the middle values from the means.
+  void chain(const int* edges, int count, double zlo, double zhi) {
+    const double* bz = other_.z;
+    const int last = other_.count - 1;
+    int k = 1;  // the other body's next breakpoint
+    for (int e = 0; e < count; ++e) {
+      const int i = edges[e];
+      const int j = i + 1 == own_.n ? 0 : i + 1;
+      const double z0 = own_.z[i], z1 = own_.z[j], u0 = own_.u[i], du = own_.u[j] - u0;
+      const double dz = z1 - z0;
+      const double za = std::max(std::min(z0, z1), zlo), zb = std::min(std::max(z0, z1), zhi);
+      if (!(za < zb)) continue;
+      while (k < last && bz[k] <= za) ++k;
+      const double inv_dz = 1.0 / dz;
+      double w0, m0, w1, m1;
+      slab(k, za, w0, m0);
+      double h0 = za, t0 = std::clamp((za - z0) * inv_dz, 0.0, 1.0);
+      double a = 0.0, Iz = 0.0, Iu = 0.0, Im = 0.0;
       for (;;) {
-        const double zn = k < other.count && bz[k] < zb ? bz[k] : zb;
-        const double t1 = sample(zn, w1, p1);
-        const double dt = std::abs(t1 - t0);
-        a += dt * 0.5 * (w0 + w1);
-        // Simpson's rule on w p (quadratic): the middle values are the means.
-        am += (dt / 6.0) * (w0 * p0 + (w0 + w1) * (p0 + p1) + w1 * p1);
-        if (zn >= zb) break;
+        const bool end = !(k < last && bz[k] < zb);
+        const double h1 = end ? zb : bz[k];
+        if (end) {
+          slab(k, zb, w1, m1);
+        } else {
+          w1 = other_.r[k] - other_.l[k];
+          m1 = 0.5 * (other_.l[k] + other_.r[k]);
+        }
+        const double t1 = std::clamp((h1 - z0) * inv_dz, 0.0, 1.0);
+        const double dt = std::abs(t1 - t0), q = dt / 6.0, wm = w0 + w1;
+        const double v0 = u0 + t0 * du - ur_, v1 = u0 + t1 * du - ur_;
+        const double y0 = h0 - fr_.zr, y1 = h1 - fr_.zr, n0 = m0 - mr_, n1 = m1 - mr_;
+        a += 0.5 * dt * wm;
+        Iz += q * (w0 * y0 + wm * (y0 + y1) + w1 * y1);
+        Iu += q * (w0 * v0 + wm * (v0 + v1) + w1 * v1);
+        Im += q * (w0 * n0 + wm * (n0 + n1) + w1 * n1);
+        if (end) break;
         ++k;
+        h0 = h1;
         t0 = t1;
         w0 = w1;
-        p0 = p1;
+        m0 = m1;
       }
-      a *= L / fr.s;
-      am *= L / fr.s;
+      add(i, j, a, Iz, Iu, Im);
     }
-    out.S += a * nu;
-    out.M += am.cross(nu);
-    out.area += a;
   }
-}
 
-// The axis pairs worth a try, best first. A pair fails when O reaches a cap, which it cannot do
-// on a body whose caps the other body's bounding sphere lies between; so pairs are ranked by
-// how far inside the caps those spheres lie (summed over both bodies), and need a sine of the
-// angle between the axes of at least kMinSine.
-struct AxisPair {
-  int kA, kB;
-  double score;
+ private:
+  // The other slab at height h, on the segment [k - 1, k] of its breakpoints.
+  void slab(int k, double h, double& w, double& m) const {
+    const double* bz = other_.z;
+    const double t = std::clamp((h - bz[k - 1]) * other_.inv[k - 1], 0.0, 1.0);
+    const double l = other_.l[k - 1] + t * (other_.l[k] - other_.l[k - 1]);
+    const double r = other_.r[k - 1] + t * (other_.r[k] - other_.r[k - 1]);
+    w = r - l;
+    m = 0.5 * (l + r);
+  }
+
+  // Face i → j with ∫ w dt = a and ∫ w z dt, ∫ w u dt, ∫ w m dt (relative to ref's).
+  void add(int i, int j, double a, double Iz, double Iu, double Im) {
+    const double du = own_.u[j] - own_.u[i], dz = own_.z[j] - own_.z[i];
+    const double L = own_.length[i], invL = 1.0 / L, scale = L * fr_.inv_s;
+    // Outward normal: the section is clockwise in (u, z).
+    const Vec3 nu = (-dz * invL) * e_own_ + (du * invL) * fr_.n;
+    const double gA = ownIsA_ ? Iu : Im, gB = ownIsA_ ? Im : Iu;
+    const Vec3 am = scale * fr_.vector(Iz, gA, gB);  // ∫ (p - ref) dA
+    out_.S += (scale * a) * nu;
+    out_.M += am.cross(nu);
+    out_.area += scale * a;
+  }
+
+  const Section& own_;
+  const Slabs& other_;
+  const Frame& fr_;
+  const Vec3& e_own_;
+  const bool ownIsA_;
+  FaceSums& out_;
+  const double ur_, mr_;  // ref's u and m
 };
 
-int rankAxisPairs(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                  AxisPair* pairs) {
-  // The other body's bounding sphere along each axis, in the axis' own body frame.
-  const Vec3 cB_A = X_AB * B.boundingCenter;
-  const Vec3 cA_B = X_AB.R.transpose() * (A.boundingCenter - X_AB.p);
-  int count = 0;
-  for (int i = 0; i < A.numPrismAxes; ++i) {
-    const ConvexPolyhedron::PrismAxis& pA = A.prismAxes[i];
-    const double x = pA.axis.dot(cB_A);
-    const double inA = std::min(pA.hi - x, x - pA.lo) - B.boundingRadius;
-    for (int j = 0; j < B.numPrismAxes; ++j) {
-      const ConvexPolyhedron::PrismAxis& pB = B.prismAxes[j];
-      if (pA.axis.cross(X_AB.R * pB.axis).norm() < kMinSine) continue;
-      const double y = pB.axis.dot(cA_B);
-      const double inB = std::min(pB.hi - y, y - pB.lo) - A.boundingRadius;
-      // Insert in descending order of score.
-      AxisPair p{i, j, inA + inB};
-      int k = count++;
-      for (; k > 0 && pairs[k - 1].score < p.score; --k) pairs[k] = pairs[k - 1];
-      pairs[k] = p;
-    }
-  }
-  return count;
+void faceSums(const Section& own, const Slabs& ownSlabs, const Slabs& other, const Frame& fr,
+              const Vec3& e_own, bool ownIsA, double zlo, double zhi, FaceSums& out) {
+  FaceIntegrator face(own, other, fr, e_own, ownIsA, out);
+  const auto next = [&own](int i) { return i + 1 == own.n ? 0 : i + 1; };
+  for (int i = ownSlabs.bottomFirst; i != ownSlabs.bottomEnd; i = next(i)) face.flat(i, 0);
+  for (int i = ownSlabs.topFirst; i != ownSlabs.topEnd; i = next(i)) face.flat(i, other.count - 1);
+  for (int c = 0; c < 2; ++c) face.chain(ownSlabs.chain[c], ownSlabs.chainCount[c], zlo, zhi);
 }
 
-// One try with A's axis kA and B's axis kB.
+// Which axis pair. The infinite prisms' overlap keeps off A's caps when every point of it does:
+// a point p has a_A·p = (g_B - c g_A) / s, with g_A = e_A·p within A's section's reach about its
+// centre (e_A·c_A ± ρ_A) and g_B the same for B, so a_A·p lies within
+//   x_A ± r_A = (e_B·c_B - c e_A·c_A ± (ρ_B + |c| ρ_A)) / s,
+// and a_B·p = -(g_A - c g_B) / s within the same with A and B exchanged. When both ranges lie
+// inside the caps by the margin, O is the infinite prisms' overlap (`proven`). The ranges use
+// the whole sections, where O spans only a part of them, so a pair that fails may still keep
+// off the caps: the slices then check their corners (overlapAlong). The pair taken has the
+// largest least clearance (cap distance of x minus r, over both bodies), among those with a sine
+// of at least kMinSine and both centres x inside the caps; none (a contact at a cap, mostly):
+// the general path.
+struct AxisChoice {
+  int kA = -1, kB = -1;
+  bool proven = false;
+};
+
+AxisChoice chooseAxes(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
+                      double margin) {
+  AxisChoice best;
+  double bestScore = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < A.numPrismAxes; ++i) {
+    const ConvexPolyhedron::PrismAxis& pA = A.prismAxes[i];
+    for (int j = 0; j < B.numPrismAxes; ++j) {
+      const ConvexPolyhedron::PrismAxis& pB = B.prismAxes[j];
+      const Vec3 aB = X_AB.R * pB.axis;
+      const Vec3 cross = pA.axis.cross(aB);
+      const double s2 = cross.squaredNorm();
+      if (!(s2 >= kMinSine * kMinSine)) continue;
+      const double s = std::sqrt(s2), c = pA.axis.dot(aB);
+      const Vec3 n = cross / s;
+      const double gA = pA.axis.cross(n).dot(pA.sectionCenter);
+      const double gB = aB.cross(n).dot(X_AB * pB.sectionCenter);
+      // Along a_A (A's frame) and along a_B (from B's origin): centres and reaches.
+      const double xA = (gB - c * gA) / s, xB = -(gA - c * gB) / s - aB.dot(X_AB.p);
+      const double rA = (pB.sectionRadius + std::abs(c) * pA.sectionRadius) / s;
+      const double rB = (pA.sectionRadius + std::abs(c) * pB.sectionRadius) / s;
+      const double clearA = std::min(xA - pA.lo, pA.hi - xA) - margin;
+      const double clearB = std::min(xB - pB.lo, pB.hi - xB) - margin;
+      if (!(clearA > 0.0 && clearB > 0.0)) continue;
+      const double score = std::min(clearA - rA, clearB - rB);
+      if (score > bestScore) {
+        bestScore = score;
+        best = {i, j, score > 0.0};
+      }
+    }
+  }
+  return best;
+}
+
+// The overlap with A's axis kA and B's axis kB; `proven` when chooseAxes proved that O keeps
+// off the caps, else the slices' corners are checked.
 bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
-                  const OverlapQuery3& query, int kA, int kB, Overlap3& out) {
+                  const OverlapQuery3& query, int kA, int kB, bool proven, Overlap3& out) {
   Frame fr;
   const ConvexPolyhedron::PrismAxis& pA = A.prismAxes[kA];
   const ConvexPolyhedron::PrismAxis& pB = B.prismAxes[kB];
@@ -259,82 +408,97 @@ bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Po
   fr.eA = aA.cross(fr.n);
   fr.eB = aB.cross(fr.n);
   fr.c = aA.dot(aB);
-  fr.inv_s2 = 1.0 / (fr.s * fr.s);
+  fr.inv_s = 1.0 / fr.s;
+  fr.inv_s2 = fr.inv_s * fr.inv_s;
   fr.ref = Vec3::Zero();
   const double margin = kMargin * std::max(A.size, B.size);
 
-  // Both sections in the slicing frame, and their slabs.
+  // Both sections in the slicing frame.
   Section secA, secB;
-  makeSection(A, kA, Mat3::Identity(), Vec3::Zero(), fr.eA, fr.n, secA);
-  makeSection(B, kB, X_AB.R, X_AB.p, fr.eB, fr.n, secB);
-  Slabs slA, slB;
-  makeSlabs(secA, slA);
-  makeSlabs(secB, slB);
+  if (!makeSection(A, kA, Mat3::Identity(), Vec3::Zero(), fr.eA, fr.n, secA) ||
+      !makeSection(B, kB, X_AB.R, X_AB.p, fr.eB, fr.n, secB)) {
+    return false;
+  }
   // O's heights. Apart along n by more than the margin: no overlap; nearly touching, or bottoms
   // or tops that may be coplanar: the general path.
-  const double zlo = std::max(slA.zmin(), slB.zmin()), zhi = std::min(slA.zmax(), slB.zmax());
+  const double zlo = std::max(secA.zmin(), secB.zmin()), zhi = std::min(secA.zmax(), secB.zmax());
   if (zhi < zlo - margin) {
     out = Overlap3{};
     return true;
   }
-  if (zhi - zlo <= margin || std::abs(slA.zmin() - slB.zmin()) <= margin ||
-      std::abs(slA.zmax() - slB.zmax()) <= margin) {
+  if (zhi - zlo <= margin || std::abs(secA.zmin() - secB.zmin()) <= margin ||
+      std::abs(secA.zmax() - secB.zmax()) <= margin) {
     return false;
   }
+  // Their slabs over those heights.
+  Slabs slA, slB;
+  makeSlabs(secA, zlo, zhi, slA);
+  makeSlabs(secB, zlo, zhi, slB);
 
-  // The slices at every vertex height in [zlo, zhi]: the caps' check, and V and ∫ p dV.
-  const double capA_lo = pA.lo + margin, capA_hi = pA.hi - margin;
+  // The slices at every vertex height in [zlo, zhi]: unless proven, the caps' check on their
+  // corners (along a_A at (g_B - c g_A) / s, along a_B at -(g_A - c g_B) / s, the bounds scaled
+  // by s instead); and V and ∫ p dV.
   const double offB = aB.dot(X_AB.p);
-  const double capB_lo = pB.lo + offB + margin, capB_hi = pB.hi + offB - margin;
+  const double sA_lo = fr.s * (pA.lo + margin), sA_hi = fr.s * (pA.hi - margin);
+  const double sB_lo = -fr.s * (pB.hi + offB - margin), sB_hi = -fr.s * (pB.lo + offB + margin);
   SlabCursor curA{slA}, curB{slB};
-  int ia = static_cast<int>(std::upper_bound(slA.z, slA.z + slA.count, zlo) - slA.z);
-  int ib = static_cast<int>(std::upper_bound(slB.z, slB.z + slB.count, zlo) - slB.z);
-  double V = 0.0;
-  Vec3 fm = Vec3::Zero();  // ∫ (p - ref) dV
-  double z0 = zlo, wA0 = 0.0, wB0 = 0.0;
-  Vec3 p0 = Vec3::Zero();
+  int ia = 1, ib = 1;  // the next breakpoints (index 0 is zlo on both)
+  // V, and ∫ over O of the heights and the slabs' middles relative to ref's.
+  double V = 0.0, Iz = 0.0, IA = 0.0, IB = 0.0;
+  double z0 = zlo, wA0 = 0.0, wB0 = 0.0, y0 = 0.0, a0 = 0.0, b0 = 0.0;
   for (double z = zlo;;) {
     double lA, rA, lB, rB;
     curA.at(z, lA, rA);
     curB.at(z, lB, rB);
-    // The four corners along each axis.
-    for (const double gA : {lA, rA}) {
-      for (const double gB : {lB, rB}) {
-        const double xA = (gB - fr.c * gA) / fr.s, xB = -(gA - fr.c * gB) / fr.s;
-        if (!(xA > capA_lo && xA < capA_hi && xB > capB_lo && xB < capB_hi)) return false;
+    if (!proven) {
+      for (const double gA : {lA, rA}) {
+        for (const double gB : {lB, rB}) {
+          const double xA = gB - fr.c * gA, xB = gA - fr.c * gB;
+          if (!(xA > sA_lo && xA < sA_hi && xB > sB_lo && xB < sB_hi)) return false;
+        }
       }
     }
     const double mA = 0.5 * (lA + rA), mB = 0.5 * (lB + rB);
-    if (z == zlo) fr.ref = fr.point(z, mA, mB);  // the sums are relative to this point
+    if (z == zlo) {
+      fr.zr = z;
+      fr.gAr = mA;
+      fr.gBr = mB;
+    }
     const double wA1 = rA - lA, wB1 = rB - lB;
-    const Vec3 p1 = fr.point(z, mA, mB);
+    const double y1 = z - fr.zr, a1 = mA - fr.gAr, b1 = mB - fr.gBr;
     if (z > zlo && query.volume) {
-      // Simpson's rule on the piece: w_A w_B quadratic, w_A w_B p cubic; the middle values
-      // from the means of the linear factors.
-      const double h = (z - z0) / (6.0 * fr.s);
-      const double f0 = wA0 * wB0, f1 = wA1 * wB1, fmid = 0.25 * (wA0 + wA1) * (wB0 + wB1);
-      V += h * (f0 + 4.0 * fmid + f1);
-      fm += h * (f0 * p0 + (2.0 * fmid) * (p0 + p1) + f1 * p1);
+      // Simpson's rule on the piece: w_A w_B quadratic, times a linear coordinate cubic; the
+      // middle values from the means of the linear factors.
+      const double h = (z - z0) * (fr.inv_s / 6.0);
+      const double f0 = wA0 * wB0, f1 = wA1 * wB1, f2 = 0.5 * (wA0 + wA1) * (wB0 + wB1);
+      V += h * (f0 + 2.0 * f2 + f1);
+      Iz += h * (f0 * y0 + f2 * (y0 + y1) + f1 * y1);
+      IA += h * (f0 * a0 + f2 * (a0 + a1) + f1 * a1);
+      IB += h * (f0 * b0 + f2 * (b0 + b1) + f1 * b1);
     }
     z0 = z;
     wA0 = wA1;
     wB0 = wB1;
-    p0 = p1;
+    y0 = y1;
+    a0 = a1;
+    b0 = b1;
     if (z >= zhi) break;
-    // The next vertex height of either section, or zhi.
-    while (ia < slA.count && slA.z[ia] <= z) ++ia;
-    while (ib < slB.count && slB.z[ib] <= z) ++ib;
-    z = std::min({ia < slA.count ? slA.z[ia] : zhi, ib < slB.count ? slB.z[ib] : zhi, zhi});
+    // The next breakpoint of either body (both end at zhi).
+    while (slA.z[ia] <= z) ++ia;
+    while (slB.z[ib] <= z) ++ib;
+    z = std::min(slA.z[ia], slB.z[ib]);
   }
+  fr.ref = fr.vector(fr.zr, fr.gAr, fr.gBr);
+  const Vec3 fm = fr.vector(Iz, IA, IB);  // ∫ (p - ref) dV
 
   // The faces: B's inside A, and A's inside B (with the volume only).
   FaceSums sideA, sideB;
-  faceSums(secB, slA, fr, fr.eB, false, zlo, zhi, sideB);
+  faceSums(secB, slB, slA, fr, fr.eB, false, zlo, zhi, sideB);
   if (query.volume && !(V > kTouchingVolume * std::min(A.volume, B.volume))) {
     out = Overlap3{};
     return true;
   }
-  if (query.volume) faceSums(secA, slB, fr, fr.eA, true, zlo, zhi, sideA);
+  if (query.volume) faceSums(secA, slA, slB, fr, fr.eA, true, zlo, zhi, sideA);
   out = finishOverlap3(A, B, query, fr.ref, V, fm, {sideA.S, sideA.M, sideA.area},
                        {sideB.S, sideB.M, sideB.area});
   return true;
@@ -344,12 +508,9 @@ bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Po
 
 bool crossedPrismOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                          const OverlapQuery3& query, Overlap3& out) {
-  AxisPair pairs[9];
-  const int count = rankAxisPairs(A, B, X_AB, pairs);
-  // Two tries at most: a box has nine pairs, and a failed try costs both sections.
-  for (int k = 0; k < std::min(count, 2); ++k)
-    if (overlapAlong(A, B, X_AB, query, pairs[k].kA, pairs[k].kB, out)) return true;
-  return false;
+  const AxisChoice axes = chooseAxes(A, B, X_AB, kMargin * std::max(A.size, B.size));
+  if (axes.kA < 0) return false;
+  return overlapAlong(A, B, X_AB, query, axes.kA, axes.kB, axes.proven, out);
 }
 
 }  // namespace bullet_ext::internal

@@ -65,11 +65,19 @@ struct ConvexPolyhedron {
   // `top` (outward normal axis) and the face opposite it hold every vertex and every other face
   // is parallel to the axis (normals within 1e-12, vertices within 1e-12 of the size). The
   // cross-section is face top's polygon, and the caps lie at axis·x = lo and hi. Tessellated
-  // cylinders have one axis, boxes three. The overlap kernel reads them for crossed prisms.
+  // cylinders have one axis, boxes three. The overlap kernel reads them for crossed prisms,
+  // with the section's vertices in the cap plane's basis (p1, p2, axis right-handed) stored
+  // coordinate-wise: vertex i of face top is sectionX[i] p1 + sectionY[i] p2 + (axis·v) axis;
+  // edgeLength[i] is the length of its edge from vertex i to vertex i + 1. Every section vertex
+  // lies within sectionRadius of sectionCenter (a point of the cap plane through the origin).
   struct PrismAxis {
     Vec3 axis = Vec3::UnitZ();
+    Vec3 p1 = Vec3::UnitX(), p2 = Vec3::UnitY();
     int top = 0;
     double lo = 0.0, hi = 0.0;
+    std::vector<double> sectionX, sectionY, edgeLength;
+    Vec3 sectionCenter = Vec3::Zero();
+    double sectionRadius = 0.0;
   };
   int numPrismAxes = 0;
   PrismAxis prismAxes[3];
