@@ -21,6 +21,7 @@
 // that names the seed, never a crash.
 #include <gtest/gtest.h>
 
+#include "../bullet_ext/src/overlap3d_paths.h"
 #include "testing/test_shapes.h"
 
 #pragma GCC diagnostic push
@@ -482,6 +483,76 @@ TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
       "overlap fractions %.3g .. %.3g; interior point slack >= %.3g of cbrt(V)\n",
       compared, maxVolErr, maxVolSeed, maxCenErr, maxCenSeed, maxCenErrOverlap, maxBodyVolErr,
       maxQhullSelf, minFraction, maxFraction, minSlackRel);
+}
+
+// Crossed right prisms (random convex sections of 5 to 12 vertices, long along their axes)
+// take the crossed-prism path, which slices instead of clipping; qhull decides here too. The
+// axes cross at random angles, B's section is turned about its axis, and B sits across the
+// common normal at a depth of 1e-3 to 0.5 of its section's reach.
+TEST(QhullOracle, CrossedPrismsAgreeWithHalfspaceIntersection) {
+  std::mt19937 rng(4242);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto prism = [&](double halfLength) {
+    const int n = 5 + static_cast<int>(8 * u(rng));
+    const double rx = 0.2 + 0.3 * u(rng), ry = 0.2 + 0.3 * u(rng);
+    std::vector<Vec3> pts;
+    for (int i = 0; i < n; ++i) {
+      const double t = 2 * M_PI * (i + 0.4 * u(rng)) / n;
+      for (const double z : {-halfLength, halfLength})
+        pts.emplace_back(rx * std::cos(t), ry * std::sin(t), z);
+    }
+    return pts;
+  };
+  int taken = 0, compared = 0;
+  double maxVolErr = 0.0;
+  for (int trial = 0; trial < 60; ++trial) {
+    PairCase c;
+    c.seed = trial;
+    c.kind = "prism-prism";
+    c.ptsA = prism(1.5);
+    c.ptsB = prism(1.2);
+    c.A = bullet_ext::makeConvexHull(c.ptsA, "prism A");
+    c.B = bullet_ext::makeConvexHull(c.ptsB, "prism B");
+    ASSERT_EQ(c.A.numPrismAxes, 1);
+    ASSERT_EQ(c.B.numPrismAxes, 1);
+    // B's axis at angle θ to A's (z) about the common normal n, turned about its own axis.
+    const Vec3 n = Vec3(std::cos(2 * M_PI * u(rng)), std::sin(2 * M_PI * u(rng)), 0).normalized();
+    const double theta = 0.3 + (M_PI - 0.6) * u(rng);
+    const Mat3 R = testing_::rotationAbout(n, theta) *
+                   testing_::rotationAbout(Vec3::UnitZ(), 2 * M_PI * u(rng));
+    double topA = -1e300, botB = 1e300, reachB = 0.0;
+    for (const Vec3& v : c.ptsA) topA = std::max(topA, n.dot(v));
+    for (const Vec3& v : c.ptsB) {
+      botB = std::min(botB, n.dot(R * v));
+      reachB = std::max(reachB, std::hypot(v.x(), v.y()));
+    }
+    const double depth = std::pow(10.0, -3.0 + 2.7 * u(rng)) * reachB;
+    c.X_AB = Pose3(R, (topA - botB - depth) * n + Vec3(0, 0, 0.2 * (u(rng) - 0.5)));
+    SCOPED_TRACE(describe(c));
+    OracleResult r;
+    double vA = 0.0, vB = 0.0;
+    std::string err;
+    ASSERT_TRUE(runOracle(c, &r, &vA, &vB, &err)) << err;
+    const long before = bullet_ext::internal::crossedPrismCount();
+    const bullet_ext::Overlap3 ab = bullet_ext::computeOverlap3(c.A, c.B, c.X_AB);
+    const bullet_ext::Overlap3 ba = bullet_ext::computeOverlap3(c.B, c.A, c.X_AB.inverse());
+    taken += static_cast<int>(bullet_ext::internal::crossedPrismCount() - before);
+    const double volErr =
+        std::max(std::abs(ab.volume - r.volume), std::abs(ba.volume - r.volume)) / r.volume;
+    const double cenErr = std::max((ab.p_AC_A - r.centroid).norm(),
+                                   (ba.p_AC_A - c.X_AB.inverse() * r.centroid).norm());
+    EXPECT_LE(volErr, kVolumeRelTol);
+    EXPECT_LE(cenErr / std::max(c.A.size, c.B.size), kCentroidRelTol);
+    maxVolErr = std::max(maxVolErr, volErr);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 60);
+  // Nearly every call took the path (all 120 when recorded; a pair with O near a cap would not).
+  EXPECT_GT(taken, 100);
+  RecordProperty("crossed_prism_calls", std::to_string(taken) + " of " + std::to_string(2 * compared));
+  char text[32];
+  std::snprintf(text, sizeof text, "%.2e", maxVolErr);
+  RecordProperty("max_volume_rel_error", text);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <string>
 
+#include "../bullet_ext/src/overlap3d_paths.h"
 #include "testing/bullet_world.h"
 
 namespace bullet_ext {
@@ -240,8 +241,13 @@ TEST(RefinedPatches, CrossedCylindersCollideElasticallyThroughTheSwitches) {
     def.patchDepth = 0.02;
     auto cw = install(W.world(), def);
     const btVector3 p0 = W.momentum();
+    const long prismCalls = internal::crossedPrismCount();
     const Collision c = collide(W, *cw, 12000, 2e-5);
     const char* name = patches ? "patches" : "coarse";
+    // The crossed cylinders' overlaps came from the crossed-prism path (the force stage runs on
+    // this thread unless the library was built with OpenMP).
+    RecordProperty(std::string("crossed_prism_calls_") + name,
+                   std::to_string(internal::crossedPrismCount() - prismCalls));
     EXPECT_GT(c.contactSteps, 50) << name;
     EXPECT_EQ(cw->ledger().contacts, 0) << name << ": apart at the end";
     error[patches] = c.energyError;

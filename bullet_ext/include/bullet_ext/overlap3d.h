@@ -40,7 +40,16 @@
 //      whose bounding balls meet X are clipped and clip A, and the same with A and B swapped.
 //      Per face, the same argument with X = the face's ball keeps only the other body's faces
 //      whose balls meet it, and a point of the result checked against the other planes
-//      confirms it;
+//      confirms it.
+//      Two right prisms whose axes cross at more than asin(0.05) (tessellated cylinders, prism
+//      hulls, a box with a prism; polyhedron.h finds the axes) need no clipping when O keeps
+//      off both bodies' caps: sliced across the axes' common normal, every slice of O is a
+//      parallelogram of the two sections' slabs, so V, the centroid and each lateral face's
+//      part of ∂O are exact integrals over the heights between the sections' vertices
+//      (derivation in prism_overlap.cpp). A bound from the sections' radii proves the caps
+//      clear, or the slices' corners are checked; pairs against a cap, with nearly parallel
+//      axes, thinner than 1e-9 of the size across the normal, or with faces across the normal
+//      at a common lowest or highest height (coplanar, edge case 2) take the clipping;
 //   4. clip and integrate;
 //   5. (large bodies) the witness: the sums are exact when A and B meet, which the centroid
 //      of O strictly inside both proves. Failing that, a volume above 8π D² tol (D = twice
@@ -49,7 +58,8 @@
 //      Below that volume the unculled pass decides. Without the volume (edge case 5), the
 //      area centroid of G_B strictly inside A is the witness.
 // Cost: boxes and small bodies as above; large bodies one pass over their faces' balls plus
-// the pairs of listed faces, and clips only between faces whose balls meet.
+// the pairs of listed faces, and clips only between faces whose balls meet; crossed prisms one
+// pass over both sections' vertices plus the vertices O spans.
 //
 // Edge cases (numbered as the tests refer to them):
 //   1. Separated or touching (a face plane of either body has the other wholly on or
@@ -73,7 +83,8 @@
 //      contained is not detected.
 //
 // The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
-// stack (about 1 KiB for boxes, 22 KiB for small bodies, 48 KiB for a box with a small body);
+// stack (about 1 KiB for boxes, 22 KiB for small bodies, 48 KiB for a box with a small body,
+// 29 KiB for crossed prisms);
 // large bodies use one fixed per-thread buffer sized by the capacity limits of polyhedron.h
 // (about 300 KiB, kept off the stack for threads with small stacks).
 #pragma once
