@@ -17,6 +17,7 @@ namespace {
 
 using testing::randomRotation;
 using testing::rotationAbout;
+using testing::transformed;
 
 // A rod of half length L along x with a rectangular section of half sides hy, hz, as a hull
 // (so not a makeBox box, which takes the box path).
@@ -40,16 +41,17 @@ Overlap3 reference(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const P
   return g;
 }
 
-// Every output within round-off of the general path's: volumes relative to `volumeScale`,
-// areas and moments relative to O's surface area (moments about A's origin, within a unit of
-// it in these tests), points relative to `size`.
+// Every output within round-off of the general path's: the volume relative to its own, the
+// centroid relative to O's size, areas and moments relative to O's surface area (moments about
+// A's origin, within a unit of it in these tests); `volumeScale` and `size` (the bodies') only
+// set a floor far below those.
 void expectSame(const Overlap3& o, const Overlap3& g, double volumeScale, double size,
                 const std::string& what) {
   ASSERT_EQ(o.overlapping, g.overlapping) << what;
   EXPECT_EQ(o.contained, g.contained) << what;
   const double s = g.area_A + g.area_B;
-  EXPECT_NEAR(o.volume, g.volume, 1e-11 * volumeScale) << what;
-  EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-9 * size) << what;
+  EXPECT_NEAR(o.volume, g.volume, 1e-9 * g.volume + 1e-15 * volumeScale) << what;
+  EXPECT_LE((o.p_AC_A - g.p_AC_A).norm(), 1e-9 * std::cbrt(g.volume) + 1e-14 * size) << what;
   EXPECT_LE((o.S_A - g.S_A).norm(), 1e-11 * s) << what;
   EXPECT_LE((o.S_B - g.S_B).norm(), 1e-11 * s) << what;
   EXPECT_LE((o.M_A - g.M_A).norm(), 1e-11 * s * size) << what;
@@ -149,6 +151,7 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
       tessellateRefined(cylinderShape(0.3, 0.45), coarse, patch).polyhedron, makeConvexHull(hex),
       makeBox(Vec3(0.6, 0.2, 1.0 / 3))};
   const int pairs[][2] = {{0, 0}, {0, 1}, {1, 1}, {2, 2}, {2, 0}, {3, 0}, {3, 3}, {4, 0}, {4, 2}};
+  // taken counts the calls on the path; general, those it left to the clipping.
   long taken = 0, fallback = 0;
   for (const auto& pr : pairs) {
     const ConvexPolyhedron& A = shapes[pr[0]];
@@ -158,7 +161,9 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
       // B's axis at angle θ to A's, about a random common normal n; B spun about its axis.
       const Vec3 n =
           (A.prismAxes[0].axis.cross(Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5))).normalized();
-      const double theta = 0.2 + (M_PI - 0.4) * u(rng);
+      // Every fifth trial near the path's smallest angle, asin(0.05), on either side of it.
+      const double theta =
+          trial % 5 == 4 ? std::asin(0.05) * (0.97 + 0.06 * u(rng)) : 0.2 + (M_PI - 0.4) * u(rng);
       const Vec3 aB = rotationAbout(n, theta) * aA;
       const Mat3 spin = rotationAbout(aB_B, 2 * M_PI * u(rng));
       // The rotation taking B's axis to aB, then the spin first.
@@ -199,6 +204,134 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
   ::testing::Test::RecordProperty("general", std::to_string(fallback));
   EXPECT_GT(taken, calls / 2);
   EXPECT_GT(fallback, calls / 20);
+}
+
+// Faces across the common normal (normal ±n) on both bodies: rods and hexagonal prisms whose
+// side faces are turned to face n, at random crossing angles, offsets and depths, so that the
+// lowest or highest slice is a face of A or B; against the general path, both orders.
+TEST(PrismOverlap, FacesAcrossTheNormalAgreeWithTheGeneralPath) {
+  std::mt19937 rng(43);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Vec3> hex;
+  for (int i = 0; i < 12; ++i) {
+    const double t = (i % 6) * M_PI / 3;
+    hex.emplace_back(0.35 * std::cos(t), 0.35 * std::sin(t), i < 6 ? -1.3 : 1.2);
+  }
+  // Along z: the rod turned onto z, the hexagon (corners at k 60°, so faces at ±y); long enough
+  // that O keeps off the caps at most angles.
+  const Mat3 toZ = rotationAbout(Vec3::UnitY(), -M_PI / 2);
+  const ConvexPolyhedron rodZ = transformed(rod(0.9, 0.2, 1.0 / 3), Pose3(toZ, Vec3::Zero()));
+  const ConvexPolyhedron hexZ = makeConvexHull(hex);
+  const ConvexPolyhedron* shapes[] = {&rodZ, &hexZ};
+  long taken = 0, calls = 0;
+  for (int trial = 0; trial < 80; ++trial) {
+    const ConvexPolyhedron& A = *shapes[trial % 2];
+    const ConvexPolyhedron& B = *shapes[(trial / 2) % 2];
+    // Both axes along z, B turned about y (the common normal) by θ; each has faces at ±y.
+    const double theta = 0.6 + (M_PI - 1.2) * u(rng);
+    const Mat3 R = rotationAbout(Vec3::UnitY(), theta);
+    double topA = -1e300, botB = 1e300;
+    for (const Vec3& v : A.vertices) topA = std::max(topA, v.y());
+    for (const Vec3& v : B.vertices) botB = std::min(botB, (R * v).y());
+    const double depth = std::pow(10.0, -3.0 + 2.5 * u(rng)) * 0.4;
+    const Pose3 X_AB(R, Vec3(0.2 * (u(rng) - 0.5), topA - botB - depth, 0.2 * (u(rng) - 0.5)));
+    for (const bool swap : {false, true}) {
+      const Pose3 X = swap ? X_AB.inverse() : X_AB;
+      const ConvexPolyhedron& P = swap ? B : A;
+      const ConvexPolyhedron& Q = swap ? A : B;
+      const long before = internal::crossedPrismCount();
+      const Overlap3 o = computeOverlap3(P, Q, X);
+      taken += internal::crossedPrismCount() - before;
+      ++calls;
+      expectSame(o, reference(P, Q, X, {}), std::min(A.volume, B.volume), 1.0,
+                 "trial " + std::to_string(trial) + (swap ? " swapped" : ""));
+    }
+  }
+  EXPECT_GT(taken, calls * 3 / 4);
+}
+
+// Regression: a section with three vertices on one line across the normal (explicit faces, not
+// merged) left a flat step inside a chain, where the heights differed by an ulp: the slab lost
+// a piece (V 0.000412560 for 0.000416852) or a face was dropped (|S_A + S_B| 1e-3). And a
+// corner listed twice gave a side face of no length: NaN in S_A.
+TEST(PrismOverlap, CollinearAndRepeatedSectionVertices) {
+  // Along z, or along x with the section in (y, z): the builder takes the repeated corner's
+  // side face (no area) for a plane across the axis only then.
+  const auto prismFrom = [](const std::vector<Vec2>& sec, double h, bool alongX,
+                            const std::string& what) {
+    const int n = static_cast<int>(sec.size());
+    std::vector<Vec3> v;
+    for (int k = 0; k < 2; ++k) {
+      for (const Vec2& q : sec) {
+        v.push_back(alongX ? Vec3(k ? h : -h, q.x(), q.y()) : Vec3(q.x(), q.y(), k ? h : -h));
+      }
+    }
+    std::vector<std::vector<int>> f(2);
+    for (int i = n - 1; i >= 0; --i) f[0].push_back(i);
+    for (int i = 0; i < n; ++i) f[1].push_back(n + i);
+    for (int i = 0; i < n; ++i) f.push_back({i, (i + 1) % n, n + (i + 1) % n, n + i});
+    return makePolyhedronFromFaces(v, f, what);
+  };
+  const ConvexPolyhedron plank = prismFrom({{-0.3, -0.2},
+                                            {0.29, -0.2},
+                                            {0.3, -0.2},
+                                            {0.3, 0.03},
+                                            {0.3, 0.2},
+                                            {0.29, 0.2},
+                                            {-0.3, 0.2},
+                                            {-0.3, -0.05}},
+                                           0.5, false, "plank");
+  const ConvexPolyhedron twice = prismFrom(
+      {{-0.2, -0.2}, {0.2, -0.2}, {0.2, 0.2}, {0.2, 0.2}, {-0.2, 0.2}}, 1.0, true, "corner twice");
+  ASSERT_EQ(plank.numPrismAxes, 1);
+  ASSERT_EQ(twice.numPrismAxes, 1);
+  EXPECT_EQ(twice.prismAxes[0].sectionX.size(), 4u);
+  const ConvexPolyhedron cyl = cylinder(0.1, 0.6, 24);
+  long taken = 0, calls = 0;
+  // B's axis at 1 rad from z in the plane y = 0, tilted towards y by k 1e-17 (so that the
+  // collinear vertices' heights differ by ulps), resting 0.01 deep on either face y = ±0.2.
+  const auto check = [&](const ConvexPolyhedron& A, const Pose3& X, const std::string& what) {
+    const long before = internal::crossedPrismCount();
+    const Overlap3 o = computeOverlap3(A, cyl, X);
+    taken += internal::crossedPrismCount() - before;
+    ++calls;
+    expectSame(o, reference(A, cyl, X, {}), cyl.volume, 1.0, what);
+    EXPECT_LE((o.S_A + o.S_B).norm(), 1e-12) << what;
+  };
+  for (int k = -40; k <= 40; ++k) {
+    const Vec3 aB = Vec3(std::sin(1.0), k * 1e-17, std::cos(1.0)).normalized();
+    const Mat3 R = Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), aB).toRotationMatrix();
+    for (const double side : {1.0, -1.0})
+      check(plank, Pose3(R, Vec3(0.05, side * (0.2 + 0.1 - 0.01), 0.02)),
+            "plank, k " + std::to_string(k));
+  }
+  // The doubled corner (0.2, 0.2) of the square along x: B across its top face, and across the
+  // corner itself along the diagonal.
+  const Mat3 toX = rotationAbout(Vec3::UnitY(), M_PI / 2);
+  const Vec3 d = Vec3(0, 1, 1).normalized();
+  check(twice, Pose3(rotationAbout(Vec3::UnitZ(), 0.8) * toX, Vec3(0.1, 0.05, 0.2 + 0.1 - 0.02)),
+        "corner twice, top");
+  check(twice,
+        Pose3(rotationAbout(d, 0.8) * toX, Vec3(0.1, 0, 0) + (0.2 * std::sqrt(2.0) + 0.08) * d),
+        "corner twice, corner");
+  EXPECT_EQ(taken, calls);
+}
+
+// Regression: a box whose top face is turned by 1e-9 rad about the axis has twisted side faces,
+// whose normals still lie across the axis; it was taken for a prism. Turned by 1e-13 it is one
+// within the tolerance.
+TEST(PrismAxes, TwistedCapsAreNotPrisms) {
+  for (const double twist : {1e-9, 1e-13}) {
+    std::vector<Vec3> v;
+    for (int i = 0; i < 8; ++i) {
+      const Vec3 c((i & 1) ? 0.3 : -0.3, (i & 2) ? 0.2 : -0.2, (i & 4) ? 0.5 : -0.5);
+      v.push_back((i & 4) ? Vec3(rotationAbout(Vec3::UnitZ(), twist) * c) : c);
+    }
+    const std::vector<std::vector<int>> faces = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                                 {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    const ConvexPolyhedron P = makePolyhedronFromFaces(v, faces, "twisted");
+    EXPECT_EQ(P.numPrismAxes, twist > 1e-12 ? 0 : 3) << twist;
+  }
 }
 
 // ∂V/∂p_B = S_B and ∂V/∂θ_B = M_B (B moved and turned about A's origin) by central differences,
@@ -263,7 +396,9 @@ TEST(PrismOverlap, DegenerateCasesFallBack) {
   for (int k = 0; k < 3; ++k) {
     Pose3 X(rotationAbout(Vec3::UnitY(), M_PI / 2), Vec3(0.1, 0.55, 0.0));
     X.p[k] = std::nan("");
-    EXPECT_FALSE(computeOverlap3(cyl, cyl, X).volume > 0.0) << k;
+    const Overlap3 n = computeOverlap3(cyl, cyl, X);
+    EXPECT_FALSE(n.overlapping) << k;
+    EXPECT_EQ(n.volume, 0.0) << k;
   }
   EXPECT_EQ(internal::crossedPrismCount(), before);
 }

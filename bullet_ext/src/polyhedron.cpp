@@ -132,14 +132,20 @@ void validateLength(double x, const std::string& what) {
 }
 
 // Right prisms: F = m + 2 faces and V = 2m vertices, two opposite faces of m vertices holding
-// every vertex, and every other face parallel to their normal. At most three axes (a box's).
+// every vertex, every other face parallel to their normal, and the two caps' vertices the same
+// points of the cap plane (so the side faces are rectangles, not twisted). At most three axes
+// (a box's). The tolerances scale with the coordinates' magnitude, in which the planes are
+// computed. The stored section drops a vertex within the tolerance of the previous one (a
+// corner listed twice), so that every section edge has a length.
 namespace {
 void findPrismAxes(ConvexPolyhedron& P) {
   P.numPrismAxes = 0;
   const int F = P.numFaces(), m = F - 2;
   if (m < 3 || P.numVertices() != 2 * m) return;
-  constexpr double kParallel = 1e-12;
-  const double tol = 1e-12 * P.size;
+  double extent = P.size;
+  for (const Vec3& v : P.vertices) extent = std::max(extent, v.cwiseAbs().maxCoeff());
+  const double kParallel = 1e-12 * extent / P.size;
+  const double tol = 1e-12 * extent;
   for (int top = 0; top < F && P.numPrismAxes < 3; ++top) {
     if (P.faceSize(top) != m) continue;
     const Vec3& a = P.planes[top].n;
@@ -157,33 +163,70 @@ void findPrismAxes(ConvexPolyhedron& P) {
       prism = std::abs(x - hi) <= tol || std::abs(x - lo) <= tol;
     }
     if (!prism) continue;
-    ConvexPolyhedron::PrismAxis& pa = P.prismAxes[P.numPrismAxes++];
+    // Any unit p1 across the axis, p2 = axis × p1.
+    const Vec3 t = std::abs(a.x()) < 0.6 ? Vec3::UnitX() : Vec3::UnitY();
+    const Vec3 p1 = (t - t.dot(a) * a).normalized(), p2 = a.cross(p1);
+    // Both caps' vertices in the cap plane, sorted: the same points one to one.
+    const auto capPoints = [&](int f) {
+      std::vector<std::pair<double, double>> q;
+      for (int i = 0; i < m; ++i) {
+        const Vec3& v = P.vertices[P.face(f)[i]];
+        q.emplace_back(p1.dot(v), p2.dot(v));
+      }
+      std::sort(q.begin(), q.end());
+      return q;
+    };
+    // Sorted alike, the pairs mostly match at the same index; near ties in the first coordinate
+    // can swap neighbours, so a mismatch looks for its point among all of them.
+    const auto qTop = capPoints(top), qBottom = capPoints(bottom);
+    const auto near = [tol](const std::pair<double, double>& u,
+                            const std::pair<double, double>& v) {
+      return std::hypot(u.first - v.first, u.second - v.second) <= tol;
+    };
+    for (int i = 0; i < m && prism; ++i) {
+      if (near(qTop[i], qBottom[i])) continue;
+      prism = std::any_of(qBottom.begin(), qBottom.end(),
+                          [&](const std::pair<double, double>& v) { return near(qTop[i], v); });
+    }
+    if (!prism) continue;
+    ConvexPolyhedron::PrismAxis pa;
     pa.axis = a;
     pa.top = top;
     pa.lo = lo;
     pa.hi = hi;
-    // Any unit p1 across the axis, p2 = axis × p1.
-    const Vec3 t = std::abs(a.x()) < 0.6 ? Vec3::UnitX() : Vec3::UnitY();
-    pa.p1 = (t - t.dot(a) * a).normalized();
-    pa.p2 = a.cross(pa.p1);
-    pa.sectionX.clear();
-    pa.sectionY.clear();
-    pa.edgeLength.clear();
+    pa.p1 = p1;
+    pa.p2 = p2;
     for (int i = 0; i < m; ++i) {
       const Vec3& v = P.vertices[P.face(top)[i]];
-      pa.sectionX.push_back(pa.p1.dot(v));
-      pa.sectionY.push_back(pa.p2.dot(v));
-      pa.edgeLength.push_back((P.vertices[P.face(top)[(i + 1) % m]] - v).norm());
+      const double x = p1.dot(v), y = p2.dot(v);
+      if (!pa.sectionX.empty() &&
+          std::hypot(x - pa.sectionX.back(), y - pa.sectionY.back()) <= tol) {
+        continue;
+      }
+      pa.sectionX.push_back(x);
+      pa.sectionY.push_back(y);
+    }
+    while (pa.sectionX.size() > 1 && std::hypot(pa.sectionX.back() - pa.sectionX[0],
+                                                pa.sectionY.back() - pa.sectionY[0]) <= tol) {
+      pa.sectionX.pop_back();
+      pa.sectionY.pop_back();
+    }
+    const int n = static_cast<int>(pa.sectionX.size());
+    if (n < 3) continue;
+    for (int i = 0; i < n; ++i) {
+      const int j = (i + 1) % n;
+      pa.edgeLength.push_back(
+          std::hypot(pa.sectionX[j] - pa.sectionX[i], pa.sectionY[j] - pa.sectionY[i]));
     }
     // The centre of the section's bounding box in (p1, p2), and the farthest vertex from it.
     const auto [xlo, xhi] = std::minmax_element(pa.sectionX.begin(), pa.sectionX.end());
     const auto [ylo, yhi] = std::minmax_element(pa.sectionY.begin(), pa.sectionY.end());
     const double cx = 0.5 * (*xlo + *xhi), cy = 0.5 * (*ylo + *yhi);
     pa.sectionCenter = cx * pa.p1 + cy * pa.p2;
-    pa.sectionRadius = 0.0;
-    for (int i = 0; i < m; ++i)
+    for (int i = 0; i < n; ++i)
       pa.sectionRadius =
           std::max(pa.sectionRadius, std::hypot(pa.sectionX[i] - cx, pa.sectionY[i] - cy));
+    P.prismAxes[P.numPrismAxes++] = std::move(pa);
   }
 }
 }  // namespace

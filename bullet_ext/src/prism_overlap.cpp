@@ -107,6 +107,15 @@ bool makeSection(const ConvexPolyhedron& P, int k, const Mat3& R, const Vec3& t,
   const double zmax = std::max(std::max(hi[0], hi[1]), std::max(hi[2], hi[3]));
   // A lowest and a highest vertex.
   if (!(std::abs(zmin) <= kMaxLength && std::abs(zmax) <= kMaxLength)) return false;
+  // Heights within round-off of the lowest or highest become it: vertices on one line across
+  // the normal (a face facing ±n) then form one run, where their computed heights could have
+  // differed by an ulp and left a flat step inside a chain, which the slabs cannot hold.
+  const double snap = 1e-12 * (zmax - zmin) + 8.0 * std::numeric_limits<double>::epsilon() *
+                                                  std::max(std::abs(zmin), std::abs(zmax));
+  for (int q = 0; q < count; ++q) {
+    z[q] = z[q] - zmin <= snap ? zmin : z[q];
+    z[q] = zmax - z[q] <= snap ? zmax : z[q];
+  }
   int kLo = 0, kHi = 0;
   while (z[kLo] != zmin) ++kLo;
   while (z[kHi] != zmax) ++kHi;

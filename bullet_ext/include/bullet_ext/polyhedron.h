@@ -62,9 +62,10 @@ struct ConvexPolyhedron {
   // i (x, y, z), faces -x, +x, -y, +y, -z, +z in that order.
   bool isBox = false;
   // Right prisms (computeDerivedData): the body is a prism along prismAxes[k].axis when face
-  // `top` (outward normal axis) and the face opposite it hold every vertex and every other face
-  // is parallel to the axis (normals within 1e-12, vertices within 1e-12 of the size). The
-  // cross-section is face top's polygon, and the caps lie at axis·x = lo and hi. Tessellated
+  // `top` (outward normal axis) and the face opposite it hold every vertex, project onto the
+  // same points of the cap plane, and every other face is parallel to the axis (within 1e-12,
+  // scaled by the coordinates' magnitude over the size). The cross-section is face top's
+  // polygon (a corner listed twice once), and the caps lie at axis·x = lo and hi. Tessellated
   // cylinders have one axis, boxes three. The overlap kernel reads them for crossed prisms,
   // with the section's vertices in the cap plane's basis (p1, p2, axis right-handed) stored
   // coordinate-wise: vertex i of face top is sectionX[i] p1 + sectionY[i] p2 + (axis·v) axis;
