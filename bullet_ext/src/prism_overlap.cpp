@@ -107,18 +107,21 @@ bool makeSection(const ConvexPolyhedron& P, int k, const Mat3& R, const Vec3& t,
   const double zmax = std::max(std::max(hi[0], hi[1]), std::max(hi[2], hi[3]));
   // A lowest and a highest vertex.
   if (!(std::abs(zmin) <= kMaxLength && std::abs(zmax) <= kMaxLength)) return false;
-  // Heights within round-off of the lowest or highest become it: vertices on one line across
-  // the normal (a face facing ±n) then form one run, where their computed heights could have
-  // differed by an ulp and left a flat step inside a chain, which the slabs cannot hold.
-  const double snap = 1e-12 * (zmax - zmin) + 8.0 * std::numeric_limits<double>::epsilon() *
-                                                  std::max(std::abs(zmin), std::abs(zmax));
-  for (int q = 0; q < count; ++q) {
-    z[q] = z[q] - zmin <= snap ? zmin : z[q];
-    z[q] = zmax - z[q] <= snap ? zmax : z[q];
-  }
   int kLo = 0, kHi = 0;
   while (z[kLo] != zmin) ++kLo;
   while (z[kHi] != zmax) ++kHi;
+  // Heights within round-off of the lowest or highest become it: vertices on one line across
+  // the normal (a face facing ±n) then form one run, where their computed heights could have
+  // differed by an ulp and left a flat step inside a chain, which the slabs cannot hold. Such
+  // vertices are next to the extreme one (the section is convex).
+  const double snap = 1e-12 * (zmax - zmin) + 8.0 * std::numeric_limits<double>::epsilon() *
+                                                  std::max(std::abs(zmin), std::abs(zmax));
+  const auto next = [count](int q) { return q + 1 == count ? 0 : q + 1; };
+  const auto prev = [count](int q) { return q == 0 ? count - 1 : q - 1; };
+  for (int q = next(kLo); q != kLo && z[q] - zmin <= snap; q = next(q)) z[q] = zmin;
+  for (int q = prev(kLo); q != kLo && z[q] - zmin <= snap; q = prev(q)) z[q] = zmin;
+  for (int q = next(kHi); q != kHi && zmax - z[q] <= snap; q = next(q)) z[q] = zmax;
+  for (int q = prev(kHi); q != kHi && zmax - z[q] <= snap; q = prev(q)) z[q] = zmax;
   s.lo = kLo;
   s.hi = kHi;
   return true;
