@@ -285,8 +285,10 @@ class FaceIntegrator {
       const double inv_dz = 1.0 / dz;
       double w0, m0, w1, m1;
       slab(k, za, w0, m0);
-      double h0 = za, t0 = std::clamp((za - z0) * inv_dz, 0.0, 1.0);
-      double a = 0.0, Iz = 0.0, Iu = 0.0, Im = 0.0;
+      double t0 = std::clamp((za - z0) * inv_dz, 0.0, 1.0);
+      // ∫ w dt, ∫ w t dt and ∫ w (m - m_ref) dt; the edge's z and u are linear in t, so
+      // ∫ w z dt and ∫ w u dt follow from the first two.
+      double a = 0.0, It = 0.0, Im = 0.0;
       for (;;) {
         const bool end = !(k < last && bz[k] < zb);
         const double h1 = end ? zb : bz[k];
@@ -298,20 +300,17 @@ class FaceIntegrator {
         }
         const double t1 = std::clamp((h1 - z0) * inv_dz, 0.0, 1.0);
         const double dt = std::abs(t1 - t0), q = dt / 6.0, wm = w0 + w1;
-        const double v0 = u0 + t0 * du - ur_, v1 = u0 + t1 * du - ur_;
-        const double y0 = h0 - fr_.zr, y1 = h1 - fr_.zr, n0 = m0 - mr_, n1 = m1 - mr_;
+        const double n0 = m0 - mr_, n1 = m1 - mr_;
         a += 0.5 * dt * wm;
-        Iz += q * (w0 * y0 + wm * (y0 + y1) + w1 * y1);
-        Iu += q * (w0 * v0 + wm * (v0 + v1) + w1 * v1);
+        It += q * (w0 * t0 + wm * (t0 + t1) + w1 * t1);
         Im += q * (w0 * n0 + wm * (n0 + n1) + w1 * n1);
         if (end) break;
         ++k;
-        h0 = h1;
         t0 = t1;
         w0 = w1;
         m0 = m1;
       }
-      add(i, j, a, Iz, Iu, Im);
+      add(i, j, a, (z0 - fr_.zr) * a + dz * It, (u0 - ur_) * a + du * It, Im);
     }
   }
 
