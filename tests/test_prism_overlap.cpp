@@ -151,7 +151,8 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
       tessellateRefined(cylinderShape(0.3, 0.45), coarse, patch).polyhedron, makeConvexHull(hex),
       makeBox(Vec3(0.6, 0.2, 1.0 / 3))};
   const int pairs[][2] = {{0, 0}, {0, 1}, {1, 1}, {2, 2}, {2, 0}, {3, 0}, {3, 3}, {4, 0}, {4, 2}};
-  // taken counts the calls on the path; general, those it left to the clipping.
+  // taken counts the calls on the path, fallback those it left to the clipping (trials away
+  // from the smallest angle).
   long taken = 0, fallback = 0;
   for (const auto& pr : pairs) {
     const ConvexPolyhedron& A = shapes[pr[0]];
@@ -188,7 +189,7 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
           q.volume = volume;
           const long before = internal::crossedPrismCount();
           const Overlap3 o = computeOverlap3(P, Q, X, q);
-          (internal::crossedPrismCount() > before ? taken : fallback) += 1;
+          if (trial % 5 != 4) (internal::crossedPrismCount() > before ? taken : fallback) += 1;
           const Overlap3 g = reference(P, Q, X, q);
           expectSame(o, g, std::min(A.volume, B.volume), std::max(A.size, B.size),
                      "pair " + std::to_string(pr[0]) + "," + std::to_string(pr[1]) + " trial " +
@@ -198,7 +199,8 @@ TEST(PrismOverlap, AgreesWithTheGeneralPath) {
       }
     }
   }
-  // Most poses take the path, and some fall back to the general one (O against a cap).
+  // Away from the smallest angle most poses take the path, and some fall back to the general
+  // one (O against a cap); near it the path mostly declines.
   const long calls = taken + fallback;
   ::testing::Test::RecordProperty("taken", std::to_string(taken));
   ::testing::Test::RecordProperty("general", std::to_string(fallback));

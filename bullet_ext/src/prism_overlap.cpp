@@ -162,18 +162,37 @@ struct Chain {
 
 // The two chains merged by height over [zlo, zhi] (zmin ≤ zlo < zhi ≤ zmax), from a binary
 // search for zlo on each, so that the cost follows the heights O spans.
-void makeSlabs(const Section& s, double zlo, double zhi, Slabs& out) {
+// The section's two chains and the ends of its lowest and highest runs.
+struct Chains {
+  int f0, b0, fT, bT;
+  Chain F, B;
+};
+
+Chains makeChains(const Section& s) {
   const int n = s.n;
   const auto next = [n](int i) { return i + 1 == n ? 0 : i + 1; };
   const auto prev = [n](int i) { return i == 0 ? n - 1 : i - 1; };
   const double zmin = s.zmin(), zmax = s.zmax();
-  // The ends of the lowest and highest runs.
   int f0 = s.lo, b0 = s.lo, fT = s.hi, bT = s.hi;
   for (int k = 0; k < n && s.z[next(f0)] == zmin; ++k) f0 = next(f0);
   for (int k = 0; k < n && s.z[prev(b0)] == zmin; ++k) b0 = prev(b0);
   for (int k = 0; k < n && s.z[prev(fT)] == zmax; ++k) fT = prev(fT);
   for (int k = 0; k < n && s.z[next(bT)] == zmax; ++k) bT = next(bT);
-  const Chain F{s, f0, 1, (fT - f0 + n) % n}, B{s, b0, -1, (b0 - bT + n) % n};
+  return {f0, b0, fT, bT, Chain{s, f0, 1, (fT - f0 + n) % n}, Chain{s, b0, -1, (b0 - bT + n) % n}};
+}
+
+// The slab at one height (zmin ≤ z < zmax), by binary search on both chains.
+void slabAt(const Chains& ch, double z, double& l, double& r) {
+  const double uF = ch.F.u(ch.F.segmentAt(z), z), uB = ch.B.u(ch.B.segmentAt(z), z);
+  l = std::min(uF, uB);
+  r = std::max(uF, uB);
+}
+
+void makeSlabs(const Section& s, const Chains& ch, double zlo, double zhi, Slabs& out) {
+  const double zmin = s.zmin(), zmax = s.zmax();
+  const int f0 = ch.f0, b0 = ch.b0, fT = ch.fT, bT = ch.bT;
+  const Chain& F = ch.F;
+  const Chain& B = ch.B;
   out.count = 0;
   // Edges across the axes at the lowest or highest height, when O reaches it (empty runs
   // otherwise).
@@ -366,7 +385,7 @@ void faceSums(const Section& own, const Slabs& ownSlabs, const Slabs& other, con
 // off the caps: the slices then check their corners (overlapAlong). The pair taken has the
 // largest least clearance (cap distance of x minus r, over both bodies), among those with a sine
 // of at least kMinSine and both centres x inside the caps; none (a contact at a cap, mostly):
-// the general path.
+// the general path. These choices only save time: every pair the path takes is exact.
 struct AxisChoice {
   int kA = -1, kB = -1;
   bool proven = false;
@@ -374,31 +393,49 @@ struct AxisChoice {
 
 AxisChoice chooseAxes(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                       double margin) {
+  // The centres c_A, c_B lie in their cap planes through the body origins (a·c = 0 in the own
+  // frame), so with n = (a_A × a_B) / s the section coordinates of the centres are
+  // e_A·c_A = -(a_B·c_A) / s and e_B·c_B = (a_A·c_B - c a_B·p_B) / s, p_B B's origin in A, and
+  //   x_A = (a_A·c_B - c a_B·p_B + c a_B·c_A) / s²,
+  //   x_B = (a_B·c_A + c (a_A·c_B - c a_B·p_B)) / s² - a_B·p_B.
+  // Clearances and reaches compare as squares, and the score is the smaller of clear / r over
+  // the bodies, squared (proven when above 1): no square root per pair.
   AxisChoice best;
-  double bestScore = -std::numeric_limits<double>::infinity();
+  double bestScore = 0.0;
+  Vec3 aB[3], cB[3];
+  double tB[3];
+  for (int j = 0; j < B.numPrismAxes; ++j) {
+    aB[j] = X_AB.R * B.prismAxes[j].axis;
+    cB[j] = X_AB * B.prismAxes[j].sectionCenter;
+    tB[j] = aB[j].dot(X_AB.p);
+  }
   for (int i = 0; i < A.numPrismAxes; ++i) {
     const ConvexPolyhedron::PrismAxis& pA = A.prismAxes[i];
     for (int j = 0; j < B.numPrismAxes; ++j) {
       const ConvexPolyhedron::PrismAxis& pB = B.prismAxes[j];
-      const Vec3 aB = X_AB.R * pB.axis;
-      const Vec3 cross = pA.axis.cross(aB);
-      const double s2 = cross.squaredNorm();
+      const double s2 = pA.axis.cross(aB[j]).squaredNorm();
       if (!(s2 >= kMinSine * kMinSine)) continue;
-      const double s = std::sqrt(s2), c = pA.axis.dot(aB);
-      const Vec3 n = cross / s;
-      const double gA = pA.axis.cross(n).dot(pA.sectionCenter);
-      const double gB = aB.cross(n).dot(X_AB * pB.sectionCenter);
-      // Along a_A (A's frame) and along a_B (from B's origin): centres and reaches.
-      const double xA = (gB - c * gA) / s, xB = -(gA - c * gB) / s - aB.dot(X_AB.p);
-      const double rA = (pB.sectionRadius + std::abs(c) * pA.sectionRadius) / s;
-      const double rB = (pA.sectionRadius + std::abs(c) * pB.sectionRadius) / s;
+      const double c = pA.axis.dot(aB[j]), inv_s2 = 1.0 / s2;
+      const double bA = aB[j].dot(pA.sectionCenter), aC = pA.axis.dot(cB[j]);
+      const double xA = (aC - c * tB[j] + c * bA) * inv_s2;
+      const double xB = (bA + c * (aC - c * tB[j])) * inv_s2 - tB[j];
       const double clearA = std::min(xA - pA.lo, pA.hi - xA) - margin;
       const double clearB = std::min(xB - pB.lo, pB.hi - xB) - margin;
       if (!(clearA > 0.0 && clearB > 0.0)) continue;
-      const double score = std::min(clearA - rA, clearB - rB);
-      if (score > bestScore) {
+      // A section whose reach across the other body's axis, ρ / s, is over twice that body's
+      // length (a box floor under a cylinder lying on it) nearly always spans it: skipped.
+      const double lenA = pA.hi - pA.lo, lenB = pB.hi - pB.lo;
+      if (pB.sectionRadius * pB.sectionRadius > s2 * lenA * lenA ||
+          pA.sectionRadius * pA.sectionRadius > s2 * lenB * lenB) {
+        continue;
+      }
+      // (clear / r)², r = (ρ_other + |c| ρ_own) / s.
+      const double rA = pB.sectionRadius + std::abs(c) * pA.sectionRadius;
+      const double rB = pA.sectionRadius + std::abs(c) * pB.sectionRadius;
+      const double score = s2 * std::min(clearA * clearA / (rA * rA), clearB * clearB / (rB * rB));
+      if (best.kA < 0 || score > bestScore) {
         bestScore = score;
-        best = {i, j, score > 0.0};
+        best = {i, j, score > 1.0};
       }
     }
   }
@@ -441,17 +478,35 @@ bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Po
       std::abs(secA.zmax() - secB.zmax()) <= margin) {
     return false;
   }
+  const Chains chA = makeChains(secA), chB = makeChains(secB);
+  // Unless proven, O's lowest slice against the caps first: a contact at a cap mostly fails
+  // there, before the slabs are made (the sweep below checks every slice).
+  const double offB = aB.dot(X_AB.p);
+  const double sA_lo = fr.s * (pA.lo + margin), sA_hi = fr.s * (pA.hi - margin);
+  const double sB_lo = -fr.s * (pB.hi + offB - margin), sB_hi = -fr.s * (pB.lo + offB + margin);
+  const auto cornersInside = [&](double lA, double rA, double lB, double rB) {
+    for (const double gA : {lA, rA}) {
+      for (const double gB : {lB, rB}) {
+        const double xA = gB - fr.c * gA, xB = gA - fr.c * gB;
+        if (!(xA > sA_lo && xA < sA_hi && xB > sB_lo && xB < sB_hi)) return false;
+      }
+    }
+    return true;
+  };
+  if (!proven) {
+    double lA, rA, lB, rB;
+    slabAt(chA, zlo, lA, rA);
+    slabAt(chB, zlo, lB, rB);
+    if (!cornersInside(lA, rA, lB, rB)) return false;
+  }
   // Their slabs over those heights.
   Slabs slA, slB;
-  makeSlabs(secA, zlo, zhi, slA);
-  makeSlabs(secB, zlo, zhi, slB);
+  makeSlabs(secA, chA, zlo, zhi, slA);
+  makeSlabs(secB, chB, zlo, zhi, slB);
 
   // The slices at every vertex height in [zlo, zhi]: unless proven, the caps' check on their
   // corners (along a_A at (g_B - c g_A) / s, along a_B at -(g_A - c g_B) / s, the bounds scaled
   // by s instead); and V and ∫ p dV.
-  const double offB = aB.dot(X_AB.p);
-  const double sA_lo = fr.s * (pA.lo + margin), sA_hi = fr.s * (pA.hi - margin);
-  const double sB_lo = -fr.s * (pB.hi + offB - margin), sB_hi = -fr.s * (pB.lo + offB + margin);
   SlabCursor curA{slA}, curB{slB};
   int ia = 1, ib = 1;  // the next breakpoints (index 0 is zlo on both)
   // V, and ∫ over O of the heights and the slabs' middles relative to ref's.
@@ -461,14 +516,7 @@ bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Po
     double lA, rA, lB, rB;
     curA.at(z, lA, rA);
     curB.at(z, lB, rB);
-    if (!proven) {
-      for (const double gA : {lA, rA}) {
-        for (const double gB : {lB, rB}) {
-          const double xA = gB - fr.c * gA, xB = gA - fr.c * gB;
-          if (!(xA > sA_lo && xA < sA_hi && xB > sB_lo && xB < sB_hi)) return false;
-        }
-      }
-    }
+    if (!proven && !cornersInside(lA, rA, lB, rB)) return false;
     const double mA = 0.5 * (lA + rA), mB = 0.5 * (lB + rB);
     if (z == zlo) {
       fr.zr = z;
