@@ -160,11 +160,9 @@ struct Chain {
   }
 };
 
-// The two chains merged by height over [zlo, zhi] (zmin ≤ zlo < zhi ≤ zmax), from a binary
-// search for zlo on each, so that the cost follows the heights O spans.
-// The section's two chains and the ends of its lowest and highest runs.
+// The section's two chains: F starts at the lowest run's forward end and B at its backward
+// end; they end at the highest run's ends.
 struct Chains {
-  int f0, b0, fT, bT;
   Chain F, B;
 };
 
@@ -178,7 +176,7 @@ Chains makeChains(const Section& s) {
   for (int k = 0; k < n && s.z[prev(b0)] == zmin; ++k) b0 = prev(b0);
   for (int k = 0; k < n && s.z[prev(fT)] == zmax; ++k) fT = prev(fT);
   for (int k = 0; k < n && s.z[next(bT)] == zmax; ++k) bT = next(bT);
-  return {f0, b0, fT, bT, Chain{s, f0, 1, (fT - f0 + n) % n}, Chain{s, b0, -1, (b0 - bT + n) % n}};
+  return {Chain{s, f0, 1, (fT - f0 + n) % n}, Chain{s, b0, -1, (b0 - bT + n) % n}};
 }
 
 // The slab at one height (zmin ≤ z < zmax), by binary search on both chains.
@@ -188,11 +186,13 @@ void slabAt(const Chains& ch, double z, double& l, double& r) {
   r = std::max(uF, uB);
 }
 
+// The two chains merged by height over [zlo, zhi] (zmin ≤ zlo < zhi ≤ zmax), from a binary
+// search for zlo on each, so that the cost follows the heights O spans.
 void makeSlabs(const Section& s, const Chains& ch, double zlo, double zhi, Slabs& out) {
   const double zmin = s.zmin(), zmax = s.zmax();
-  const int f0 = ch.f0, b0 = ch.b0, fT = ch.fT, bT = ch.bT;
   const Chain& F = ch.F;
   const Chain& B = ch.B;
+  const int f0 = F.first, b0 = B.first, fT = F.vertex(F.length), bT = B.vertex(B.length);
   out.count = 0;
   // Edges across the axes at the lowest or highest height, when O reaches it (empty runs
   // otherwise).
@@ -516,7 +516,7 @@ bool overlapAlong(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Po
     double lA, rA, lB, rB;
     curA.at(z, lA, rA);
     curB.at(z, lB, rB);
-    if (!proven && !cornersInside(lA, rA, lB, rB)) return false;
+    if (!proven && z > zlo && !cornersInside(lA, rA, lB, rB)) return false;  // zlo: above
     const double mA = 0.5 * (lA + rA), mB = 0.5 * (lB + rB);
     if (z == zlo) {
       fr.zr = z;
