@@ -830,6 +830,73 @@ TEST(Overlap3DSmall, RandomPairsThroughFirstTouchMatchTheReference) {
   }
 }
 
+// Two small bodies take one side of ∂O from closure when the caps' planes meet in a point
+// (smallSides in overlap3d.cpp): A's caps from G_B, or B's from G_A when two or more of A's
+// vertices lie inside B. The reference is the same kernel with both sides clipped
+// (setSmallOneSidedPath(false)). Random hull pairs (5 to 29 points, unequal sizes) from depth
+// 1e-4 to 0.5 of the size, both orders; every case of the point c is reached on each side, and
+// so is the clipping of both sides (checked).
+TEST(Overlap3DSmall, CapsFromClosureAgreeWithClippingBothSides) {
+  std::mt19937 rng(73);
+  const internal::SmallCapsKind kinds[] = {
+      internal::SmallCapsKind::Vertex, internal::SmallCapsKind::NoCap,
+      internal::SmallCapsKind::OnePlane, internal::SmallCapsKind::TwoPlanes,
+      internal::SmallCapsKind::ThreeOrMorePlanes};
+  long taken[2][5] = {}, calls = 0;
+  auto count = [&](int sign) {
+    for (int side = 0; side < 2; ++side)
+      for (int k = 0; k < 5; ++k)
+        taken[side][k] += sign * internal::smallOneSidedCount(kinds[k], side == 1);
+  };
+  auto compare = [&](const ConvexPolyhedron& P, const ConvexPolyhedron& Q, const Pose3& X,
+                     int trial) {
+    count(-1);
+    const Overlap3 o = computeOverlap3(P, Q, X);
+    count(+1);
+    internal::setSmallOneSidedPath(false);
+    const Overlap3 c = computeOverlap3(P, Q, X);
+    internal::setSmallOneSidedPath(true);
+    expectSameOverlap(o, c, std::min(P.volume, Q.volume), trial);
+    ++calls;
+  };
+  for (int trial = 0; trial < 480; ++trial) {
+    const ConvexPolyhedron A = randomHull(rng, 5 + trial % 7 * 4, Vec3(1.0, 0.7, 0.5));
+    const ConvexPolyhedron B = randomHull(rng, 29 - trial % 7 * 4, Vec3(0.6, 0.9, 1.0 / 3));
+    const double frac = std::pow(10.0, -4.0 + 3.7 * (trial % 9) / 8.0);
+    const Pose3 X_AB = overlappingPose(rng, A, B, 0.7 * frac, 1.3 * frac);
+    compare(A, B, X_AB, trial);
+    compare(B, A, X_AB.inverse(), trial);
+  }
+  // B wholly inside A (no cap on A), and A wholly inside B (no G_B; none on B).
+  const ConvexPolyhedron big = randomHull(rng, 17, Vec3(1.0, 0.9, 0.8));
+  const ConvexPolyhedron tiny = randomHull(rng, 11, Vec3(0.1, 0.07, 1.0 / 30));
+  const Pose3 inner(Mat3(Eigen::AngleAxisd(0.7, Vec3(1.0, 2.0, 3.0).normalized())),
+                    Vec3(0.05, -0.1, 0.02));
+  compare(big, tiny, inner, -1);
+  compare(tiny, big, inner.inverse(), -2);
+  EXPECT_EQ(taken[0][1], 1);
+  EXPECT_EQ(taken[1][1], 1);
+  EXPECT_TRUE(computeOverlap3(big, tiny, inner).contained);
+  EXPECT_TRUE(computeOverlap3(tiny, big, inner.inverse()).contained);
+  // Each case of c is taken on each side; some calls clip both sides.
+  long all = 0;
+  for (int side = 0; side < 2; ++side) {
+    for (int k = 0; k < 5; ++k) {
+      if (k != 1) {
+        EXPECT_GT(taken[side][k], side == 0 ? calls / 100 : 2) << side << " " << k;
+      }
+      all += taken[side][k];
+    }
+  }
+  EXPECT_GT(all, calls / 2);
+  EXPECT_LT(all, calls - calls / 20);
+  std::printf("closure %ld of %ld calls\n", all, calls);
+  for (int side = 0; side < 2; ++side) {
+    std::printf("  %s caps: vertex %ld, none %ld, planes 1/2/3+ %ld %ld %ld\n", side ? "B's" : "A's",
+                taken[side][0], taken[side][1], taken[side][2], taken[side][3], taken[side][4]);
+  }
+}
+
 // The overlap of A and B at X by the widest instruction-set path and by the portable one
 // (the reference; on a processor without AVX2 both runs take it) agree to the last bit.
 // Returns whether they overlap.

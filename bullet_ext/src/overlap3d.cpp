@@ -37,11 +37,16 @@ const Vec3& planeNormal(const Plane3& p) { return p.n; }
 // most `cap` vertices (a convex polygon gains at most one vertex per plane; the cap only
 // guards round-off). Cut at cutLevel (inside_rules.h); n_f = 0 always cuts at d = 0 (the
 // one-sided paths, whose other side follows by closure).
-template <class Plane, class Inside>
+// Tagged: each vertex carries a tag naming what the edge from it to the next vertex lies on
+// (tagIn, tagOut): an edge that leaves the inside is followed by the cut, tagged `cut`; the
+// point where an edge enters keeps that edge's tag.
+template <bool Tagged = false, class Plane, class Inside>
 int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside,
-                const Vec3& n_f) {
+                const Vec3& n_f, const int8_t* tagIn = nullptr, int8_t* tagOut = nullptr,
+                int8_t cut = -1) {
   int m = 0;
   Vec3 prev = in[n - 1];
+  [[maybe_unused]] int8_t tagPrev = Tagged ? tagIn[n - 1] : int8_t{-1};
   double dPrev = plane.signedDistance(prev);
   bool inPrev = inside(dPrev);
   for (int i = 0; i < n && m + 2 <= cap; ++i) {
@@ -57,7 +62,12 @@ int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, I
         s2 = n_f.cross(n_g).squaredNorm();
       });
       const double t = std::clamp((dPrev - level) / (dPrev - dCur), 0.0, 1.0);
+      if constexpr (Tagged) tagOut[m] = inPrev ? cut : tagPrev;
       out[m++] = prev + t * (cur - prev);
+    }
+    if constexpr (Tagged) {
+      if (inCur) tagOut[m] = tagIn[i];
+      tagPrev = tagIn[i];
     }
     if (inCur) out[m++] = cur;
     prev = cur;
@@ -441,6 +451,7 @@ struct SmallFrames {
   RawPlane pB[kSmallFaces];       // B's planes in A
   uint64_t outA[kSmallVertices];  // A's vertices outside B's planes (rule A)
   uint64_t outB[kSmallVertices];  // B's vertices outside A's planes (rule B)
+  uint64_t farB[kSmallVertices];  // B's vertices more than pad outside A's planes
   uint64_t facesA, facesB;        // the faces whose planes the other body crosses
   uint64_t nearB;                 // B's faces that can meet A (with a margin)
   Vec3 bufA[2 * kSmallFaces + 1], bufB[2 * kSmallFaces + 1];
@@ -472,21 +483,21 @@ struct PlaneColumns {
 };
 
 // For each point v and plane k's signed distance s_k: bit k of atLeast when s_k ≥ lo, of
-// above when s_k > hi, of aboveLoose when s_k > loose. The distance is (nx x + ny y) + nz z - d,
+// above when s_k > hi. The distance is (nx x + ny y) + nz z - d,
 // the order of RawPlane's and Plane3's signedDistance, so the bits agree with the clipping's
 // own tests. Four planes at a time with AVX2 where the processor has it (chosen once, at run
 // time), else two with SSE2, else one; every path gives the same bits (test_overlap3d).
 struct PlaneBits {
-  uint64_t atLeast, above, aboveLoose;
+  uint64_t atLeast, above;
 };
 
 void planeMasksPortable(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi,
-                        double loose, PlaneBits* out) {
+                        PlaneBits* out) {
   for (int j = 0; j < count; ++j) {
-    PlaneBits m{0, 0, 0};
+    PlaneBits m{0, 0};
 #if defined(__SSE2__)
     const __m128d x = _mm_set1_pd(v[j].x()), y = _mm_set1_pd(v[j].y()), z = _mm_set1_pd(v[j].z());
-    const __m128d vlo = _mm_set1_pd(lo), vhi = _mm_set1_pd(hi), vloose = _mm_set1_pd(loose);
+    const __m128d vlo = _mm_set1_pd(lo), vhi = _mm_set1_pd(hi);
     for (int k = 0; k < P.padded; k += 2) {
       const __m128d xy =
           _mm_add_pd(_mm_mul_pd(_mm_load_pd(P.nx + k), x), _mm_mul_pd(_mm_load_pd(P.ny + k), y));
@@ -494,14 +505,12 @@ void planeMasksPortable(const PlaneColumns& P, const Vec3* v, int count, double 
           _mm_sub_pd(_mm_add_pd(xy, _mm_mul_pd(_mm_load_pd(P.nz + k), z)), _mm_load_pd(P.d + k));
       m.atLeast |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpge_pd(dist, vlo))) << k;
       m.above |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vhi))) << k;
-      m.aboveLoose |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(dist, vloose))) << k;
     }
 #else
     for (int k = 0; k < P.padded; ++k) {
       const double dist = P.nx[k] * v[j].x() + P.ny[k] * v[j].y() + P.nz[k] * v[j].z() - P.d[k];
       m.atLeast |= uint64_t{dist >= lo} << k;
       m.above |= uint64_t{dist > hi} << k;
-      m.aboveLoose |= uint64_t{dist > loose} << k;
     }
 #endif
     out[j] = m;
@@ -510,11 +519,10 @@ void planeMasksPortable(const PlaneColumns& P, const Vec3* v, int count, double 
 
 #if defined(BULLET_EXT_X86_DISPATCH)
 __attribute__((target("avx2"))) void planeMasksAvx2(const PlaneColumns& P, const Vec3* v, int count,
-                                                    double lo, double hi, double loose,
-                                                    PlaneBits* out) {
-  const __m256d vlo = _mm256_set1_pd(lo), vhi = _mm256_set1_pd(hi), vloose = _mm256_set1_pd(loose);
+                                                    double lo, double hi, PlaneBits* out) {
+  const __m256d vlo = _mm256_set1_pd(lo), vhi = _mm256_set1_pd(hi);
   for (int j = 0; j < count; ++j) {
-    PlaneBits m{0, 0, 0};
+    PlaneBits m{0, 0};
     const __m256d x = _mm256_set1_pd(v[j].x()), y = _mm256_set1_pd(v[j].y()),
                   z = _mm256_set1_pd(v[j].z());
     for (int k = 0; k < P.padded; k += 4) {
@@ -526,8 +534,6 @@ __attribute__((target("avx2"))) void planeMasksAvx2(const PlaneColumns& P, const
                    << k;
       m.above |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(dist, vhi, _CMP_GT_OQ)))
                  << k;
-      m.aboveLoose |=
-          static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(dist, vloose, _CMP_GT_OQ))) << k;
     }
     out[j] = m;
   }
@@ -536,25 +542,26 @@ __attribute__((target("avx2"))) void planeMasksAvx2(const PlaneColumns& P, const
 
 bool gPortablePlaneMasks = false;  // internal::setPlaneMaskPath
 
-void planeMasks(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi, double loose,
+void planeMasks(const PlaneColumns& P, const Vec3* v, int count, double lo, double hi,
                 PlaneBits* out) {
 #if defined(BULLET_EXT_X86_DISPATCH)
   static const bool avx2 = [] {
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx2") != 0;
   }();
-  if (avx2 && !gPortablePlaneMasks) return planeMasksAvx2(P, v, count, lo, hi, loose, out);
+  if (avx2 && !gPortablePlaneMasks) return planeMasksAvx2(P, v, count, lo, hi, out);
 #endif
-  planeMasksPortable(P, v, count, lo, hi, loose, out);
+  planeMasksPortable(P, v, count, lo, hi, out);
 }
 
 // Step 3: the face planes of both bodies as separating axes, filling the outside masks. One
 // vertex at a time against all planes of the other body at once. A plane with the other body
 // wholly on or outside it separates. A face whose plane no vertex of the other body crosses
 // cannot meet that body (it lies in the plane, and the body strictly inside it), so only the
-// faces in the masks' union are clipped: fr.facesA and fr.facesB. fr.nearB holds, with the
-// margin `pad`, every face of B that can meet A: A crosses its plane by more than -pad and no
-// plane of A has the whole face more than pad outside.
+// faces in the masks' union are clipped: fr.facesA and fr.facesB. fr.nearB holds every face
+// of B that can meet A's interior: A reaches its plane (a vertex at d ≥ -tol; an interior point
+// of A on the plane would put vertices beyond it) and no plane of A has the whole face more than
+// the margin pad outside.
 bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, const Pose3& X_AB,
                           double tol, double pad, SmallFrames& fr) {
   const int nvA = A.numVertices(), nvB = B.numVertices();
@@ -570,10 +577,10 @@ bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, 
   colB.pad(nfB);
   // B's vertices against A's planes: bit i when not strictly inside plane i (rule B).
   uint64_t allB = lowBits(nfA), anyB = 0;
-  uint64_t farB[kSmallVertices];  // bit i when more than pad outside plane i
+  uint64_t* farB = fr.farB;  // bit i when more than pad outside plane i
   PlaneBits bits[kSmallVertices];
   for (int j = 0; j < nvB; ++j) fr.vB[j] = X_AB * B.vertices[j];
-  planeMasks(colA, fr.vB, nvB, -tol, pad, pad, bits);
+  planeMasks(colA, fr.vB, nvB, -tol, pad, bits);
   for (int j = 0; j < nvB; ++j) {
     const PlaneBits& m = bits[j];
     fr.outB[j] = m.atLeast;
@@ -584,20 +591,20 @@ bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, 
   if (allB) return true;
   // A's vertices against B's planes: bit k when outside plane k (rule A); separation asks
   // for every vertex on or outside.
-  uint64_t allA = lowBits(nfB), anyA = 0, looseA = 0;
-  planeMasks(colB, A.vertices.data(), nvA, -tol, tol, -pad, bits);
+  uint64_t allA = lowBits(nfB), anyA = 0, reachA = 0;
+  planeMasks(colB, A.vertices.data(), nvA, -tol, tol, bits);
   for (int i = 0; i < nvA; ++i) {
     const PlaneBits& m = bits[i];
     fr.outA[i] = m.above;
     allA &= m.atLeast;
     anyA |= m.above;
-    looseA |= m.aboveLoose;
+    reachA |= m.atLeast;
   }
   if (allA) return true;
   fr.facesA = anyB;
   fr.facesB = anyA;
   fr.nearB = 0;
-  for (uint64_t faces = looseA; faces; faces &= faces - 1) {
+  for (uint64_t faces = reachA; faces; faces &= faces - 1) {
     const int k = __builtin_ctzll(faces);
     const int* idx = B.face(k);
     uint64_t all = ~uint64_t{0};
@@ -607,14 +614,27 @@ bool smallSeparatedOrFill(const ConvexPolyhedron& A, const ConvexPolyhedron& B, 
   return false;
 }
 
+// A side's cut edges (Tagged below): relative to the first vertex r0, P = Σ a c' n^T over its
+// polygons, s = Σ n_k · (p × q) and w = Σ n_k × (q - p) over its edges p → q cut by plane k of
+// the other body, and the set of those planes (derivation above smallCapsPoint).
+struct SmallCut {
+  Mat3 P = Mat3::Zero();
+  double s = 0.0;
+  Vec3 w = Vec3::Zero();
+  uint64_t cut = 0;  // the other body's planes that cut an edge of this side
+};
+
 // Step 4: clip the faces of P in `faces` (vertices already in A's frame) by the planes in
 // `planes` of the other body that their vertices lie outside of, and integrate what survives.
-// Returns the faces that kept a polygon.
-template <class FacePlane, class ClipPlane, class Inside>
+// Returns the faces that kept a polygon. Tagged: the cut edges are tagged with the plane that
+// cut them and summed into `cut` (which needs the volume).
+template <bool Tagged = false, class FacePlane, class ClipPlane, class Inside>
 uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t faces,
                         const FacePlane* facePlanes, const uint64_t* outside, uint64_t planes,
                         const ClipPlane* clipPlanes, Inside inside, SmallFrames& fr,
-                        Integrator& integ, SideSums& side, bool volume) {
+                        Integrator& integ, SideSums& side, bool volume, SmallCut* cut = nullptr) {
+  constexpr int kCap = 2 * kSmallFaces + 1;
+  [[maybe_unused]] int8_t tagA[Tagged ? kCap : 1], tagB[Tagged ? kCap : 1];
   uint64_t kept = 0;
   for (; faces; faces &= faces - 1) {
     const int f = __builtin_ctzll(faces);
@@ -630,21 +650,256 @@ uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t f
     any &= planes;
     Vec3* cur = fr.bufA;
     Vec3* next = fr.bufB;
+    [[maybe_unused]] int8_t* tagCur = tagA;
+    [[maybe_unused]] int8_t* tagNext = tagB;
     for (int i = 0; i < nv; ++i) cur[i] = verts[idx[i]];
+    if constexpr (Tagged) std::fill(tagCur, tagCur + nv, int8_t{-1});
+    const Vec3& n_f = planeNormal(facePlanes[f]);
     int n = nv;
     while (any && n >= 3) {
       const int k = __builtin_ctzll(any);
       any &= any - 1;
-      n = clipByPlane(cur, n, next, 2 * kSmallFaces + 1, clipPlanes[k], inside,
-                      planeNormal(facePlanes[f]));
+      if constexpr (Tagged) {
+        n = clipByPlane<true>(cur, n, next, kCap, clipPlanes[k], inside, n_f, tagCur, tagNext,
+                              static_cast<int8_t>(k));
+        std::swap(tagCur, tagNext);
+      } else {
+        n = clipByPlane(cur, n, next, kCap, clipPlanes[k], inside, n_f);
+      }
       std::swap(cur, next);
     }
-    if (n >= 3) {
-      integ.add(cur, n, facePlanes[f].n, side, volume);
-      kept |= uint64_t{1} << f;
+    if (n < 3) continue;
+    kept |= uint64_t{1} << f;
+    if constexpr (!Tagged) {
+      integ.add(cur, n, n_f, side, volume);
+    } else {
+      // Its sums on their own, for P.
+      SideSums one;
+      integ.add(cur, n, n_f, one, true);
+      side.S += one.S;
+      side.M += one.M;
+      side.ac += one.ac;
+      side.area += one.area;
+      cut->P += one.ac * n_f.transpose();
+      // The cut edges, relative to r0.
+      for (int i = 0; i < n; ++i) {
+        if (tagCur[i] < 0) continue;
+        const Vec3& n_k = planeNormal(clipPlanes[tagCur[i]]);
+        const Vec3 p = cur[i] - integ.ref, q = cur[i + 1 < n ? i + 1 : 0] - integ.ref;
+        cut->s += n_k.dot(p.cross(q));
+        cut->w += n_k.cross(q - p);
+        cut->cut |= uint64_t{1} << tagCur[i];
+      }
     }
   }
   return kept;
+}
+
+// A's faces that can meet B's interior: B reaches their planes (fr.facesA: a vertex at
+// d ≥ -tol), and no plane of B has every vertex of the face outside it (rule A, by more than
+// tol).
+uint64_t nearFacesA(const ConvexPolyhedron& A, const SmallFrames& fr) {
+  uint64_t near = 0;
+  for (uint64_t faces = fr.facesA; faces; faces &= faces - 1) {
+    const int f = __builtin_ctzll(faces);
+    const int* idx = A.face(f);
+    uint64_t all = ~uint64_t{0};
+    for (int i = 0; i < A.faceSize(f); ++i) all &= fr.outA[idx[i]];
+    if (!all) near |= uint64_t{1} << f;
+  }
+  return near;
+}
+
+// ---------------------------------------------------------------------------------------------
+// One side of two small bodies from the other's alone (with the volume), written for G_B; the
+// same holds with A and B swapped (B's caps from G_A), which smallSides takes when two or more
+// of A's vertices lie inside B and at most one of B's inside A. B's faces that can meet A
+// (fr.nearB) are clipped by the planes of A's faces that can meet B (nearFacesA), exact when A
+// and B meet (the caller's witness), or by every plane (exact). ∂O is G_B plus the caps, the
+// parts of A's faces inside B. As for two boxes (boxCapsThroughOnePoint), the cone sums (V,
+// ∫x dV) about a point c on every cap's plane are G_B's alone, since each cap's cone to c is
+// flat; S_A = -S_B and M_A = -M_B by closure.
+//
+// Which planes hold caps. A cap of positive area has at least three vertices of O on its plane
+// f, each one of
+//   (a) a vertex of A inside B;
+//   (b) a point where an edge of A crosses a face g of B, or an edge of B crosses f: on G_B,
+//       where g's polygon has an edge cut by f.
+// A cap with no vertex of kind (b) is a whole face of A inside B, whose vertices are all of
+// kind (a). So with at most one vertex of A inside B, the caps lie on the planes that cut an
+// edge of G_B (the tags of clipByPlane) and, with one such vertex v, on faces through v.
+// The point c:
+//   1. with one vertex v of A inside B: v;
+//   2. with none: on the cutting planes, near G_B's first vertex r0 (on the one plane, on the
+//      two planes' line, or where three of them meet);
+// checked to lie on every cutting plane (to the tolerance). Otherwise (two or more of A's
+// vertices inside B, planes without a common point, or c farther from r0 than 4 √area(G_B),
+// where the cones' sums would cancel), the caller clips A's faces too.
+//
+// Moving the reference point. G_B is integrated about r0 as it is clipped; with d = c - r0,
+// the cone of polygon i (area a_i, unit normal n_i, centroid c_i relative to r0, height
+// h_i = n_i · c_i) to c has height h_i - n_i · d, so
+//   V_c = Σ a_i (h_i - n_i · d) / 3 = V_0 - S_B · d / 3,
+//   ∫ (x - c) dV = Σ (a_i / 4) (h_i - n_i · d) (c_i - d)
+//               = F_0 - (3/4) V_0 d - (1/4) P d + (1/4) (S_B · d) d,   P = Σ a_i c_i n_i^T,
+// with F_0 = ∫ (x - r0) dV about r0 (the cone sums as clipped); and ∫ (x - r0) dV = ∫ (x - c) dV
+// + V_c d.
+// The caps' area. About c, cap f's boundary is made of the edges of G_B cut by f (run the
+// other way round) and of pieces of A's edges between two caps, which lie on lines through c
+// (c is on both planes) and add nothing to ½ ∮ (x - c) × dx. So
+//   area(f) = -½ n_f · Σ (p - c) × (q - c) over G_B's edges p → q cut by f,
+// and with p, q relative to r0, (p - d) × (q - d) = p × q + (q - p) × d: the sums
+// s = Σ n_f · (p × q) and w = Σ n_f × (q - p) give area(G_A) = -½ (s + w · d).
+//
+// The point c of the caps' planes (above) relative to r0, and which case gave it
+// (internal::SmallCapsKind); false when there is none. `vertex` is the capped body's one
+// vertex inside the other, or null for none; `planes` the capped body's planes.
+template <class Plane>
+bool smallCapsPoint(const Vec3* vertex, const Plane* planes, const Vec3& r0, uint64_t cut,
+                    double tol, Vec3& d, int& kind) {
+  if (vertex) {
+    d = *vertex - r0;
+    kind = 0;
+  } else if (cut == 0) {
+    d = Vec3::Zero();
+    kind = 1;
+  } else {
+    // The first plane, the one least parallel to it, and the one most independent of both.
+    const Plane& p1 = planes[__builtin_ctzll(cut)];
+    const double r1 = -p1.signedDistance(r0);
+    const uint64_t rest = cut & (cut - 1);
+    if (!rest) {
+      d = r1 * p1.n;
+      kind = 2;
+    } else {
+      int k2 = -1;
+      double g = 2.0;
+      for (uint64_t m = rest; m; m &= m - 1) {
+        const int k = __builtin_ctzll(m);
+        const double gk = std::abs(p1.n.dot(planes[k].n));
+        if (gk < g) {
+          g = gk;
+          k2 = k;
+        }
+      }
+      const Plane& p2 = planes[k2];
+      const double r2 = -p2.signedDistance(r0);
+      const uint64_t third = rest & ~(uint64_t{1} << k2);
+      if (!third) {
+        // c = r0 + α n1 + β n2 on both planes: [1 g; g 1] [α β] = [r1 r2].
+        const double g12 = p1.n.dot(p2.n), det = 1.0 - g12 * g12;
+        if (!(det > 1e-12)) return false;
+        d = ((r1 - g12 * r2) / det) * p1.n + ((r2 - g12 * r1) / det) * p2.n;
+        kind = 3;
+      } else {
+        const Vec3 n12 = p1.n.cross(p2.n);
+        int k3 = -1;
+        double best = 0.0;
+        for (uint64_t m = third; m; m &= m - 1) {
+          const int k = __builtin_ctzll(m);
+          const double t = std::abs(n12.dot(planes[k].n));
+          if (t > best) {
+            best = t;
+            k3 = k;
+          }
+        }
+        if (!(best > 1e-6)) return false;
+        const Plane& p3 = planes[k3];
+        const double r3 = -p3.signedDistance(r0);
+        const double det = n12.dot(p3.n);
+        d = (r1 * p2.n.cross(p3.n) + r2 * p3.n.cross(p1.n) + r3 * n12) / det;
+        kind = 4;
+      }
+    }
+  }
+  // On every cutting plane.
+  const Vec3 c = r0 + d;
+  for (uint64_t m = cut; m; m &= m - 1)
+    if (!(std::abs(planes[__builtin_ctzll(m)].signedDistance(c)) <= tol)) return false;
+  return true;
+}
+
+// Calls of two small bodies on this thread that took one side from closure, by the side (A's
+// caps, B's caps) and the case that gave c (internal::smallOneSidedCount), and the switch of
+// that path.
+thread_local long tSmallOneSided[2][5] = {};
+bool gSmallOneSidedPath = true;
+
+// The capped body's side from the clipped one's (`clipped`, with its cut edges `cut`), moving
+// the reference point to c; false, with nothing changed, when there is no c.
+template <class Plane>
+bool smallOneSided(const Vec3* vertex, const Plane* planes, double tol, const SmallCut& cut,
+                   Integrator& integ, const SideSums& clipped, SideSums& capped, bool capsOnB) {
+  if (!integ.haveRef) return false;
+  Vec3 d;
+  int kind = 0;
+  if (!smallCapsPoint(vertex, planes, integ.ref, cut.cut, tol, d, kind)) return false;
+  // c near O: its cones' sums do not cancel by much more than those about r0.
+  if (!(d.squaredNorm() <= 16.0 * clipped.area)) return false;
+  const double V0 = integ.V, Sd = clipped.S.dot(d);
+  const double Vc = V0 - Sd / 3.0;
+  const Vec3 Fc = integ.firstMoment - (0.75 * V0) * d - 0.25 * (cut.P * d) + (0.25 * Sd) * d;
+  integ.V = Vc;
+  integ.firstMoment = Fc + Vc * d;
+  capped.S = -clipped.S;
+  capped.M = -clipped.M;
+  capped.area = std::max(-0.5 * (cut.s + cut.w.dot(d)), 0.0);
+  ++tSmallOneSided[capsOnB][kind];
+  return true;
+}
+
+// The one vertex i with mask[i] == 0, -1 for none, -2 for two or more.
+int onlyZero(const uint64_t* mask, int n) {
+  int only = -1;
+  for (int i = 0; i < n && only != -2; ++i)
+    if (!mask[i]) only = only == -1 ? i : -2;
+  return only;
+}
+
+// Steps 4-5 with the volume, restricted (`restricted`: to the planes of faces that can meet the
+// other body, exact when A and B meet) or not. With at most one vertex of A inside B, G_B first
+// and G_A from closure when the caps' planes meet in a point; else, with at most one vertex of B
+// inside A, G_A first and G_B from closure; else, or when the planes have no common point, both
+// sides clipped. False when no face of A keeps a polygon while B crosses A's planes: then O has
+// no interior.
+bool smallSides(const ConvexPolyhedron& A, const ConvexPolyhedron& B, double tol, bool restricted,
+                SmallFrames& fr, Integrator& integ, SideSums& sideA, SideSums& sideB) {
+  constexpr uint64_t kEvery = ~uint64_t{0};
+  const uint64_t planesB = restricted ? fr.nearB : kEvery;
+  // Vertices inside the other body (with the tolerance, or B's with the margin: counting one
+  // too many only forgoes the closure). With two or more the caps' planes have no common
+  // point (each face through one and not the other has an edge cut).
+  const int insideA = gSmallOneSidedPath ? onlyZero(fr.outA, A.numVertices()) : -2;
+  if (insideA != -2) {
+    SmallCut cut;
+    const uint64_t planesA = restricted ? nearFacesA(A, fr) : kEvery;
+    smallClipFaces<true>(fr.vB, B, fr.facesB & fr.nearB, fr.pB, fr.outB, planesA, A.planes.data(),
+                         InsideB{tol}, fr, integ, sideB, true, &cut);
+    const Vec3* vertex = insideA >= 0 ? &A.vertices[insideA] : nullptr;
+    if (smallOneSided(vertex, A.planes.data(), tol, cut, integ, sideB, sideA, false)) return true;
+    const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
+                                          planesB, fr.pB, InsideA{tol}, fr, integ, sideA, true);
+    return keptA != 0 || fr.facesA == 0;
+  }
+  const int insideB = gSmallOneSidedPath ? onlyZero(fr.farB, B.numVertices()) : -2;
+  uint64_t keptA;
+  if (insideB != -2) {
+    SmallCut cut;
+    keptA =
+        smallClipFaces<true>(A.vertices.data(), A, fr.facesA & nearFacesA(A, fr), A.planes.data(),
+                             fr.outA, planesB, fr.pB, InsideA{tol}, fr, integ, sideA, true, &cut);
+    const Vec3* vertex = insideB >= 0 ? &fr.vB[insideB] : nullptr;
+    if (smallOneSided(vertex, fr.pB, tol, cut, integ, sideA, sideB, true)) return true;
+  } else {
+    keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA, planesB,
+                           fr.pB, InsideA{tol}, fr, integ, sideA, true);
+  }
+  // B's faces by the planes of A's faces that kept a polygon (rule A keeps every face meeting
+  // B; extra planes of A never cut B ∩ A).
+  if (restricted && keptA == 0 && fr.facesA != 0) return false;
+  smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, restricted ? keptA : kEvery, A.planes.data(),
+                 InsideB{tol}, fr, integ, sideB, true);
+  return true;
 }
 
 // Steps 3-5 for two small bodies. When A and B meet (O has an interior point z), only the planes
@@ -686,20 +941,15 @@ Overlap3 smallOverlap(const ConvexPolyhedron& A, const ConvexPolyhedron& B, cons
     return finishOverlap(A, B, query, integ, sideA, sideB);
   }
   if (A.isBox || B.isBox) gBoxSmallBothSides.fetch_add(1, std::memory_order_relaxed);
-  const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
-                                        fr.nearB, fr.pB, InsideA{tol}, fr, integ, sideA, true);
-  if (keptA == 0 && fr.facesA != 0) return out;
-  smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, keptA, A.planes.data(), InsideB{tol}, fr,
-                 integ, sideB, true);
+  // Restricted to the faces that can meet the other body (exact when A and B meet), then,
+  // without a witness, every face and plane.
+  if (!smallSides(A, B, tol, true, fr, integ, sideA, sideB)) return out;
   if (!(integ.V > kTouchingVolume * std::min(A.volume, B.volume))) return out;
   const Vec3 c = integ.ref + integ.firstMoment / integ.V;
   if (!(strictlyInside(A, c, tol) && strictlyInside(B, X_AB.inverse() * c, tol))) {
     integ = Integrator{};
     sideA = sideB = SideSums{};
-    smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA, kEvery, fr.pB,
-                   InsideA{tol}, fr, integ, sideA, true);
-    smallClipFaces(fr.vB, B, fr.facesB, fr.pB, fr.outB, kEvery, A.planes.data(), InsideB{tol}, fr,
-                   integ, sideB, true);
+    smallSides(A, B, tol, false, fr, integ, sideA, sideB);
   }
   return finishOverlap(A, B, query, integ, sideA, sideB);
 }
@@ -1395,6 +1645,14 @@ long internal::crossedPrismCount() {
 
 void internal::setCrossedPrismPath(bool enabled) {
   gCrossedPrismPath = enabled;
+}
+
+long internal::smallOneSidedCount(internal::SmallCapsKind kind, bool capsOnB) {
+  return tSmallOneSided[capsOnB][static_cast<int>(kind)];
+}
+
+void internal::setSmallOneSidedPath(bool enabled) {
+  gSmallOneSidedPath = enabled;
 }
 
 void internal::setPlaneMaskPath(internal::PlaneMaskPath path) {

@@ -35,6 +35,17 @@ void setBoxTetraPath(bool enabled);
 // closure failed), since the program started.
 long boxSmallBothSidesCount();
 
+// How many calls of two small bodies with the volume on the calling thread took one side of ∂O
+// from closure (smallSides in overlap3d.cpp) since the thread started: A's side (the caps on
+// A's faces) or, with capsOnB, B's; by where the caps' planes meet: at a vertex of the capped
+// body inside the other, no cap at all (the clipped body inside the other), or on the one,
+// two, or three or more planes that cut the clipped body's faces. setSmallOneSidedPath(false)
+// makes them clip both sides, the reference that the tests compare that path with; not for use
+// while other threads run the kernel.
+enum class SmallCapsKind { Vertex, NoCap, OnePlane, TwoPlanes, ThreeOrMorePlanes };
+long smallOneSidedCount(SmallCapsKind kind, bool capsOnB);
+void setSmallOneSidedPath(bool enabled);
+
 // How many calls on the calling thread took the crossed-prism path (prism_overlap.h) since the
 // thread started. setCrossedPrismPath(false) sends those pairs down the general path, the
 // reference that the tests compare it with; not for use while other threads run the kernel.

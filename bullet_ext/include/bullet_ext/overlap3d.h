@@ -31,16 +31,21 @@
 //      (smallSideInBox). Bodies of at most 64 faces test
 //      every face plane against every vertex of the other body (a separating-plane early-out whose
 //      outcome also says which planes can cut which face), and when A and B meet only the planes of
-//      faces that meet the other body can cut it: A's faces are clipped by B's faces near A (with a
-//      margin), B's by A's faces that kept a polygon, and the centroid of O strictly inside
-//      both bodies is the witness that they meet (failing it, every face is clipped by every
-//      plane its vertices lie outside of). Larger bodies use locality: for a convex
-//      X holding A (A's bounding sphere ∩ bounding box) that B meets, a point of
-//      X lies in B iff it satisfies the planes of B's faces that meet X; so only B's faces
-//      whose bounding balls meet X are clipped and clip A, and the same with A and B swapped.
-//      Per face, the same argument with X = the face's ball keeps only the other body's faces
-//      whose balls meet it, and a point of the result checked against the other planes
-//      confirms it.
+//      faces that meet the other body can cut it (found with a margin), and the centroid of O
+//      strictly inside both bodies is the witness that they meet (failing it, every face is
+//      clipped by every plane its vertices lie outside of). With at most one vertex of A inside
+//      B, B's faces are clipped first, each cut edge tagged with the plane that cut it. A's
+//      side (the caps) then lies on the cutting planes, and on the faces through that vertex;
+//      when those planes meet in a point near O the reference point is put there and A's side
+//      comes from closure, its area from the cut edges (derivation above smallCapsPoint in
+//      overlap3d.cpp). Else, with at most one vertex of B inside A, the same with A and B
+//      swapped. Otherwise both sides are clipped.
+//      Larger bodies use locality: for a convex X holding A (A's bounding sphere ∩ bounding
+//      box) that B meets, a point of X lies in B iff it satisfies the planes of B's faces that
+//      meet X; so only B's faces whose bounding balls meet X are clipped and clip A, and the
+//      same with A and B swapped. Per face, the same argument with X = the face's ball keeps
+//      only the other body's faces whose balls meet it, and a point of the result checked
+//      against the other planes confirms it.
 //      Two right prisms whose axes cross at more than asin(0.05) (tessellated cylinders, prism
 //      hulls, a box with a prism; polyhedron.h finds the axes) need no clipping when O keeps
 //      off both bodies' caps: sliced across the axes' common normal, every slice of O is a
@@ -83,8 +88,8 @@
 //      contained is not detected.
 //
 // The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
-// stack (about 1 KiB for boxes, 22 KiB for small bodies, 48 KiB for a box with a small body,
-// 29 KiB for crossed prisms);
+// stack (the largest frames GCC 12 reports with -fstack-usage at -O3: 6 KiB for two boxes,
+// 42 KiB for small bodies or a box with a small body, 30 KiB for crossed prisms);
 // large bodies use one fixed per-thread buffer sized by the capacity limits of polyhedron.h
 // (about 300 KiB, kept off the stack for threads with small stacks).
 #pragma once
