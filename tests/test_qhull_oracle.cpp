@@ -405,6 +405,20 @@ TEST(QhullOracle, OracleReproducesKnownVolumes) {
 }
 
 // The main comparison: 560 seeded pairs, each as (A, B) and as (B, A).
+// Calls on this thread that took one side of ∂O from closure (two small bodies), every case.
+long closureCount() {
+  using bullet_ext::internal::SmallCapsKind;
+  long n = 0;
+  for (const bool capsOnB : {false, true}) {
+    for (const SmallCapsKind k :
+         {SmallCapsKind::Vertex, SmallCapsKind::NoCap, SmallCapsKind::OnePlane,
+          SmallCapsKind::TwoPlanes, SmallCapsKind::ThreeOrMorePlanes}) {
+      n += bullet_ext::internal::smallOneSidedCount(k, capsOnB);
+    }
+  }
+  return n;
+}
+
 TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
   double maxVolErr = 0.0, maxCenErr = 0.0, maxCenErrOverlap = 0.0, maxQhullSelf = 0.0,
          maxBodyVolErr = 0.0;
@@ -412,6 +426,7 @@ TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
   double minFraction = 1.0, maxFraction = 0.0;
   double minSlackRel = 1.0;
   int compared = 0;
+  long closureCalls = 0;
   for (int seed = 0; seed < kNumPairs; ++seed) {
     const PairCase c = makeCase(seed);
     SCOPED_TRACE(describe(c));
@@ -443,9 +458,11 @@ TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
     const double size = std::max(c.A.size, c.B.size);
     const double overlapSize = std::cbrt(r.volume);
 
+    const long closureBefore = closureCount();
     const bullet_ext::Overlap3 ab = bullet_ext::computeOverlap3(c.A, c.B, c.X_AB);
     const Pose3 X_BA = c.X_AB.inverse();
     const bullet_ext::Overlap3 ba = bullet_ext::computeOverlap3(c.B, c.A, X_BA);
+    closureCalls += closureCount() - closureBefore;
     const Vec3 centroid_B = X_BA * r.centroid;
     std::ostringstream nums;
     nums.precision(17);
@@ -477,6 +494,11 @@ TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
   // The sweep really covers shallow and deep overlaps (oracle's fractions, not ours).
   EXPECT_LT(minFraction, 2e-3);
   EXPECT_GT(maxFraction, 0.3);
+  // The oracle decides the small bodies' closure path too: every body here is a hull (the
+  // boxes given by their corners), and most calls take one side from closure (780 of 1120).
+  EXPECT_GT(closureCalls, kNumPairs);
+  RecordProperty("closure_calls",
+                 std::to_string(closureCalls) + " of " + std::to_string(2 * compared));
   std::printf(
       "[ oracle   ] %d pairs x 2 orders: max volume rel. error %.3g (seed %d), max centroid error "
       "%.3g of body size (seed %d), %.3g of cbrt(V); body volumes %.3g; oracle self-check %.3g; "
