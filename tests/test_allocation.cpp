@@ -28,6 +28,10 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
     const Mat3 R = Eigen::AngleAxisd(0.3 + 0.1 * i, Vec3::UnitY()).toRotationMatrix();
     posesC.emplace_back(R, Vec3(0.01 * i, 0.6 - 0.002 * (i + 1), 0.02));
   }
+  // Two small hulls take one side from closure (checked below).
+  const ConvexPolyhedron D = testing::randomHull(rng, 16, Vec3(0.7, 0.5, 1.0 / 3));
+  std::vector<Pose3> posesS;
+  for (int i = 0; i < 10; ++i) posesS.push_back(testing::overlappingPose(rng, C, D, 1e-3, 0.1));
   std::vector<Pose3> poses3;
   std::vector<Pose2> poses2;
   for (int i = 0; i < 50; ++i) {
@@ -52,9 +56,11 @@ TEST(Allocation, KernelsAndContactModelDoNotAllocate) {
     for (const Pose3& X : posesL) sink += computeContact3(L1, Pose3(), L2, X, def).force_on_A.norm();
     for (const Pose3& X : posesC)
       sink += computeContact3(cyl, Pose3(), cyl, X, def).force_on_A.norm();
+    for (const Pose3& X : posesS) sink += computeContact3(C, Pose3(), D, X, def).force_on_A.norm();
   }
   const long after = testing::g_allocations.load();
   EXPECT_EQ(internal::crossedPrismCount(), 20);
+  EXPECT_GT(internal::smallOneSidedCount(), 0);
   EXPECT_GT(sink, 0.0);
   EXPECT_EQ(after - before, 0) << "heap allocations in the kernels";
   // The counter works: building a shape does allocate.

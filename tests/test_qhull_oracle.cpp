@@ -405,20 +405,6 @@ TEST(QhullOracle, OracleReproducesKnownVolumes) {
 }
 
 // The main comparison: 560 seeded pairs, each as (A, B) and as (B, A).
-// Calls on this thread that took one side of ∂O from closure (two small bodies), every case.
-long closureCount() {
-  using bullet_ext::internal::SmallCapsKind;
-  long n = 0;
-  for (const bool capsOnB : {false, true}) {
-    for (const SmallCapsKind k :
-         {SmallCapsKind::Vertex, SmallCapsKind::NoCap, SmallCapsKind::OnePlane,
-          SmallCapsKind::TwoPlanes, SmallCapsKind::ThreeOrMorePlanes}) {
-      n += bullet_ext::internal::smallOneSidedCount(k, capsOnB);
-    }
-  }
-  return n;
-}
-
 TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
   double maxVolErr = 0.0, maxCenErr = 0.0, maxCenErrOverlap = 0.0, maxQhullSelf = 0.0,
          maxBodyVolErr = 0.0;
@@ -458,11 +444,11 @@ TEST(QhullOracle, RandomPairsAgreeWithHalfspaceIntersection) {
     const double size = std::max(c.A.size, c.B.size);
     const double overlapSize = std::cbrt(r.volume);
 
-    const long closureBefore = closureCount();
+    const long closureBefore = bullet_ext::internal::smallOneSidedCount();
     const bullet_ext::Overlap3 ab = bullet_ext::computeOverlap3(c.A, c.B, c.X_AB);
     const Pose3 X_BA = c.X_AB.inverse();
     const bullet_ext::Overlap3 ba = bullet_ext::computeOverlap3(c.B, c.A, X_BA);
-    closureCalls += closureCount() - closureBefore;
+    closureCalls += bullet_ext::internal::smallOneSidedCount() - closureBefore;
     const Vec3 centroid_B = X_BA * r.centroid;
     std::ostringstream nums;
     nums.precision(17);

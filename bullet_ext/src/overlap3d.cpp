@@ -1651,6 +1651,13 @@ long internal::smallOneSidedCount(internal::SmallCapsKind kind, bool capsOnB) {
   return tSmallOneSided[capsOnB][static_cast<int>(kind)];
 }
 
+long internal::smallOneSidedCount() {
+  long n = 0;
+  for (const auto& side : tSmallOneSided)
+    for (const long k : side) n += k;
+  return n;
+}
+
 void internal::setSmallOneSidedPath(bool enabled) {
   gSmallOneSidedPath = enabled;
 }

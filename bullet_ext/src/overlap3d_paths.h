@@ -44,6 +44,7 @@ long boxSmallBothSidesCount();
 // while other threads run the kernel.
 enum class SmallCapsKind { Vertex, NoCap, OnePlane, TwoPlanes, ThreeOrMorePlanes };
 long smallOneSidedCount(SmallCapsKind kind, bool capsOnB);
+long smallOneSidedCount();  // every kind, both sides
 void setSmallOneSidedPath(bool enabled);
 
 // How many calls on the calling thread took the crossed-prism path (prism_overlap.h) since the
