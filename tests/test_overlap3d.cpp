@@ -897,6 +897,68 @@ TEST(Overlap3DSmall, CapsFromClosureAgreeWithClippingBothSides) {
   }
 }
 
+// Regressions of the closure path, each against both sides clipped.
+// 1. Nearly shared faces (edge case 2b): B's top face, turned 1e-10 or 1e-11 rad off A's top
+//    plane, is cut at the rule's threshold, which left pieces of B's edges on the cap that the
+//    cut-edge area did not see: area_A was 0 with |S_A| = 2.3e-3 and contained set (1e-10),
+//    or 0.0115 for 0.0179 (1e-11); a box through A's side, 1e-11 rad off, 0.46299 for 0.47598.
+// 2. Merged hull faces off their planes (a cube's corners moved by up to 4e-11): the caps on the
+//    planes moved V by up to 5e-8 of itself; such bodies (faceFlatness above the tolerance)
+//    now clip both sides.
+TEST(Overlap3DSmall, CapsFromClosureRegressions) {
+  auto cube = [](double h, double jitter) {
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 8; ++i) {
+      const double e = jitter * ((i * 5 % 7) / 3.0 - 1.0);
+      pts.emplace_back((i & 1) ? h + e : -h, (i & 2) ? h : -h - e, (i & 4) ? h - e : -h);
+    }
+    return makeConvexHull(pts);
+  };
+  auto both = [](const ConvexPolyhedron& P, const ConvexPolyhedron& Q, const Pose3& X) {
+    internal::setSmallOneSidedPath(false);
+    const Overlap3 c = computeOverlap3(P, Q, X);
+    internal::setSmallOneSidedPath(true);
+    return c;
+  };
+  const ConvexPolyhedron A = cube(0.5, 0.0), B = cube(0.1, 0.0), C = cube(0.3, 0.0);
+  struct Case {
+    const ConvexPolyhedron* Q;
+    double theta;
+    Vec3 axis, pivot, centre;
+  };
+  const Case cases[] = {
+      {&B, 1e-10, Vec3(std::cos(0.25), std::sin(0.25), 0.0), Vec3(0, 0.1, 0.5), Vec3(0, 0, 0.4)},
+      {&B, 1e-11, Vec3(std::cos(0.25), std::sin(0.25), 0.0), Vec3(0, 0.1, 0.5), Vec3(0, 0, 0.4)},
+      {&C, 1e-11, Vec3::UnitX(), Vec3(0.5, 0, 0.5), Vec3(0.5, 0, 0.2)}};
+  for (const Case& k : cases) {
+    const Mat3 T(Eigen::AngleAxisd(k.theta, k.axis));
+    const Pose3 X(T, T * (k.centre - k.pivot) + k.pivot);
+    for (const bool swap : {false, true}) {
+      const ConvexPolyhedron& P = swap ? *k.Q : A;
+      const ConvexPolyhedron& Q = swap ? A : *k.Q;
+      const Pose3 X_PQ = swap ? X.inverse() : X;
+      const Overlap3 o = computeOverlap3(P, Q, X_PQ), c = both(P, Q, X_PQ);
+      expectSameOverlap(o, c, std::min(P.volume, Q.volume), swap);
+      EXPECT_GE(o.area_A, (1.0 - 1e-12) * o.S_A.norm()) << k.theta << " " << swap;
+      EXPECT_GE(o.area_B, (1.0 - 1e-12) * o.S_B.norm()) << k.theta << " " << swap;
+    }
+  }
+  // The merged faces: flat to 1e-16 without the jitter, off by about 2e-11 with it.
+  const ConvexPolyhedron J = cube(0.5, 4e-11);
+  EXPECT_LE(A.faceFlatness, 1e-15);
+  EXPECT_GT(J.faceFlatness, 1e-11);
+  std::mt19937 rng(74);
+  const ConvexPolyhedron H = randomHull(rng, 14, Vec3(0.4, 0.3, 0.25));
+  const long before = internal::smallOneSidedCount();
+  for (int trial = 0; trial < 20; ++trial) {
+    const Pose3 X = overlappingPose(rng, J, H, 1e-3, 0.2);
+    const Overlap3 o = computeOverlap3(J, H, X), c = both(J, H, X);
+    EXPECT_EQ(o.volume, c.volume) << trial;
+    EXPECT_TRUE(o.p_AC_A == c.p_AC_A && o.S_B == c.S_B && o.area_A == c.area_A) << trial;
+  }
+  EXPECT_EQ(internal::smallOneSidedCount(), before);
+}
+
 // The overlap of A and B at X by the widest instruction-set path and by the portable one
 // (the reference; on a processor without AVX2 both runs take it) agree to the last bit.
 // Returns whether they overlap.

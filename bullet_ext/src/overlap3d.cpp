@@ -39,11 +39,12 @@ const Vec3& planeNormal(const Plane3& p) { return p.n; }
 // one-sided paths, whose other side follows by closure).
 // Tagged: each vertex carries a tag naming what the edge from it to the next vertex lies on
 // (tagIn, tagOut): an edge that leaves the inside is followed by the cut, tagged `cut`; the
-// point where an edge enters keeps that edge's tag.
+// point where an edge enters keeps that edge's tag. A cut off the plane (a nearly coplanar
+// pair, cut at the rule's threshold) sets *offPlane.
 template <bool Tagged = false, class Plane, class Inside>
 int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, Inside inside,
                 const Vec3& n_f, const int8_t* tagIn = nullptr, int8_t* tagOut = nullptr,
-                int8_t cut = -1) {
+                int8_t cut = -1, bool* offPlane = nullptr) {
   int m = 0;
   Vec3 prev = in[n - 1];
   [[maybe_unused]] int8_t tagPrev = Tagged ? tagIn[n - 1] : int8_t{-1};
@@ -62,7 +63,10 @@ int clipByPlane(const Vec3* in, int n, Vec3* out, int cap, const Plane& plane, I
         s2 = n_f.cross(n_g).squaredNorm();
       });
       const double t = std::clamp((dPrev - level) / (dPrev - dCur), 0.0, 1.0);
-      if constexpr (Tagged) tagOut[m] = inPrev ? cut : tagPrev;
+      if constexpr (Tagged) {
+        tagOut[m] = inPrev ? cut : tagPrev;
+        if (level != 0.0) *offPlane = true;
+      }
       out[m++] = prev + t * (cur - prev);
     }
     if constexpr (Tagged) {
@@ -621,7 +625,8 @@ struct SmallCut {
   Mat3 P = Mat3::Zero();
   double s = 0.0;
   Vec3 w = Vec3::Zero();
-  uint64_t cut = 0;  // the other body's planes that cut an edge of this side
+  uint64_t cut = 0;       // the other body's planes that cut an edge of this side
+  bool offPlane = false;  // some cut was made off its plane (clipByPlane)
 };
 
 // Step 4: clip the faces of P in `faces` (vertices already in A's frame) by the planes in
@@ -661,7 +666,7 @@ uint64_t smallClipFaces(const Vec3* verts, const ConvexPolyhedron& P, uint64_t f
       any &= any - 1;
       if constexpr (Tagged) {
         n = clipByPlane<true>(cur, n, next, kCap, clipPlanes[k], inside, n_f, tagCur, tagNext,
-                              static_cast<int8_t>(k));
+                              static_cast<int8_t>(k), &cut->offPlane);
         std::swap(tagCur, tagNext);
       } else {
         n = clipByPlane(cur, n, next, kCap, clipPlanes[k], inside, n_f);
@@ -732,9 +737,14 @@ uint64_t nearFacesA(const ConvexPolyhedron& A, const SmallFrames& fr) {
 //   1. with one vertex v of A inside B: v;
 //   2. with none: on the cutting planes, near G_B's first vertex r0 (on the one plane, on the
 //      two planes' line, or where three of them meet);
-// checked to lie on every cutting plane (to the tolerance). Otherwise (two or more of A's
-// vertices inside B, planes without a common point, or c farther from r0 than 4 √area(G_B),
-// where the cones' sums would cancel), the caller clips A's faces too.
+// checked to lie on every cutting plane (to the tolerance). Otherwise the caller clips A's
+// faces too: two or more of A's vertices inside B; planes without a common point; c farther
+// from r0 than 4 √area(G_B), where the cones' sums could cancel; a cut of a nearly coplanar
+// pair (edge case 2b), made at the rule's threshold off the plane, which leaves untagged
+// pieces of B's edges on a cap's boundary (and the area below wrong, though V stays right); or
+// a body whose faces' vertices lie off their planes by more than the tolerance
+// (ConvexPolyhedron::faceFlatness, a merged hull face), since the caps are taken to lie on the
+// planes.
 //
 // Moving the reference point. G_B is integrated about r0 as it is clipped; with d = c - r0,
 // the cone of polygon i (area a_i, unit normal n_i, centroid c_i relative to r0, height
@@ -827,14 +837,18 @@ bool gSmallOneSidedPath = true;
 
 // The capped body's side from the clipped one's (`clipped`, with its cut edges `cut`), moving
 // the reference point to c; false, with nothing changed, when there is no c.
+// `planes` are the capped body's planes in A.
 template <class Plane>
 bool smallOneSided(const Vec3* vertex, const Plane* planes, double tol, const SmallCut& cut,
                    Integrator& integ, const SideSums& clipped, SideSums& capped, bool capsOnB) {
   if (!integ.haveRef) return false;
+  // Cuts off their planes (nearly coplanar faces, edge case 2b) leave pieces of the clipped
+  // body's edges on the caps' boundary that the area formula does not see.
+  if (cut.offPlane) return false;
   Vec3 d;
   int kind = 0;
   if (!smallCapsPoint(vertex, planes, integ.ref, cut.cut, tol, d, kind)) return false;
-  // c near O: its cones' sums do not cancel by much more than those about r0.
+  // c near O (a guard against the cones' sums cancelling, not a bound on the error).
   if (!(d.squaredNorm() <= 16.0 * clipped.area)) return false;
   const double V0 = integ.V, Sd = clipped.S.dot(d);
   const double Vc = V0 - Sd / 3.0;
@@ -866,10 +880,15 @@ bool smallSides(const ConvexPolyhedron& A, const ConvexPolyhedron& B, double tol
                 SmallFrames& fr, Integrator& integ, SideSums& sideA, SideSums& sideB) {
   constexpr uint64_t kEvery = ~uint64_t{0};
   const uint64_t planesB = restricted ? fr.nearB : kEvery;
-  // Vertices inside the other body (with the tolerance, or B's with the margin: counting one
-  // too many only forgoes the closure). With two or more the caps' planes have no common
-  // point (each face through one and not the other has an edge cut).
-  const int insideA = gSmallOneSidedPath ? onlyZero(fr.outA, A.numVertices()) : -2;
+  // Vertices inside the other body (with the tolerance, or B's with the margin: a vertex
+  // counted that is not inside only forgoes the closure, or becomes c, where the check that c
+  // lies on every cutting plane still decides). With two or more the caps' planes have no
+  // common point (each face through one and not the other has an edge cut).
+  // Both bodies' faces flat (the caps are taken to lie on the planes: a face whose vertices are
+  // off its plane, a merged hull face, leaves ∂O open by that much, and V then moves with the
+  // reference point; the order below, A's side first, keeps it where it was).
+  const bool closure = gSmallOneSidedPath && A.faceFlatness <= tol && B.faceFlatness <= tol;
+  const int insideA = closure ? onlyZero(fr.outA, A.numVertices()) : -2;
   if (insideA != -2) {
     SmallCut cut;
     const uint64_t planesA = restricted ? nearFacesA(A, fr) : kEvery;
@@ -877,11 +896,20 @@ bool smallSides(const ConvexPolyhedron& A, const ConvexPolyhedron& B, double tol
                          InsideB{tol}, fr, integ, sideB, true, &cut);
     const Vec3* vertex = insideA >= 0 ? &A.vertices[insideA] : nullptr;
     if (smallOneSided(vertex, A.planes.data(), tol, cut, integ, sideB, sideA, false)) return true;
-    const uint64_t keptA = smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA,
-                                          planesB, fr.pB, InsideA{tol}, fr, integ, sideA, true);
-    return keptA != 0 || fr.facesA == 0;
+    if (!cut.offPlane) {
+      const uint64_t keptA =
+          smallClipFaces(A.vertices.data(), A, fr.facesA, A.planes.data(), fr.outA, planesB, fr.pB,
+                         InsideA{tol}, fr, integ, sideA, true);
+      return keptA != 0 || fr.facesA == 0;
+    }
+    // A nearly shared face (edge case 2b): its split between the bodies leaves ∂O open by
+    // round-off-sized gaps, so V moves with the reference point; A's side first, as below, puts
+    // it on A's face, where the gaps' cones are flattest (a cube inside another, top faces
+    // 1e-11 rad apart: V 0.00799994 for 0.008 with the reference point on B's side).
+    integ = Integrator{};
+    sideB = SideSums{};
   }
-  const int insideB = gSmallOneSidedPath ? onlyZero(fr.farB, B.numVertices()) : -2;
+  const int insideB = closure ? onlyZero(fr.farB, B.numVertices()) : -2;
   uint64_t keptA;
   if (insideB != -2) {
     SmallCut cut;

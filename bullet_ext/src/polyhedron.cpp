@@ -267,12 +267,17 @@ void computeDerivedData(ConvexPolyhedron& P) {
   P.faceRadius.assign(P.planes.size(), 0.0);
   P.faceHalfExtents.assign(P.planes.size(), Vec3::Zero());
   P.maxFaceSize = 0;
+  P.faceFlatness = 0.0;
   for (int f = 0; f < P.numFaces(); ++f) {
     const int* idx = P.face(f);
     Vec3 flo = P.vertices[idx[0]], fhi = flo;
     for (int i = 1; i < P.faceSize(f); ++i) {
       flo = flo.cwiseMin(P.vertices[idx[i]]);
       fhi = fhi.cwiseMax(P.vertices[idx[i]]);
+    }
+    for (int i = 0; i < P.faceSize(f); ++i) {
+      P.faceFlatness =
+          std::max(P.faceFlatness, std::abs(P.planes[f].signedDistance(P.vertices[idx[i]])));
     }
     const Vec3 fc = 0.5 * (flo + fhi);
     double r = 0.0;

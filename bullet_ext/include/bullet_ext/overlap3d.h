@@ -39,7 +39,9 @@
 //      when those planes meet in a point near O the reference point is put there and A's side
 //      comes from closure, its area from the cut edges (derivation above smallCapsPoint in
 //      overlap3d.cpp). Else, with at most one vertex of B inside A, the same with A and B
-//      swapped. Otherwise both sides are clipped.
+//      swapped. Otherwise both sides are clipped, and so they are for a nearly shared face
+//      (edge case 2b, cut off its plane) and for bodies whose faces are not flat to the
+//      tolerance (ConvexPolyhedron::faceFlatness).
 //      Larger bodies use locality: for a convex X holding A (A's bounding sphere ∩ bounding
 //      box) that B meets, a point of X lies in B iff it satisfies the planes of B's faces that
 //      meet X; so only B's faces whose bounding balls meet X are clipped and clip A, and the

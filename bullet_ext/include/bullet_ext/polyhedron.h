@@ -19,6 +19,7 @@
 
 #include <bullet_ext/math.h>
 
+#include <limits>
 #include <vector>
 
 namespace bullet_ext {
@@ -58,6 +59,11 @@ struct ConvexPolyhedron {
   std::vector<double> faceRadius;
   std::vector<Vec3> faceHalfExtents;
   int maxFaceSize = 0;  // most vertices on one face
+  // The largest distance of a face's vertex from its face's plane (computeDerivedData; until
+  // then infinite). Merged hull faces can be off by up to the merge tolerance; the overlap
+  // kernel takes one side of ∂O from closure, which puts the caps on the planes, only for
+  // bodies whose faces are flat to its tolerance.
+  double faceFlatness = std::numeric_limits<double>::infinity();
   // Made by makeBox: centred on the body origin, axis-aligned, vertex i at (±h) by the bits of
   // i (x, y, z), faces -x, +x, -y, +y, -z, +z in that order.
   bool isBox = false;
