@@ -68,6 +68,13 @@
 // the pairs of listed faces, and clips only between faces whose balls meet; crossed prisms one
 // pass over both sections' vertices plus the vertices O spans.
 //
+// Precondition: X_AB.R is a rotation to round-off (math.h; the kernel does not
+// re-orthonormalise it). The tolerance of edge case 4 is 1e-12 of the size, and a rotation off
+// by more moves a shared face's vertices across the other body's plane: in a pair with an
+// exactly shared face, |RᵀR - I| = 9.2e-12 lost that face on both bodies (∂O open by 0.0226 of
+// area, V 0.5-1.4 % low), where the same rotation made orthonormal gave the exact V. Poses from
+// Bullet, from Pose3's quaternion constructor and from composing such poses satisfy it.
+//
 // Edge cases (numbered as the tests refer to them):
 //   1. Separated or touching (a face plane of either body has the other wholly on or
 //      outside it, or V at most kTouchingVolume of the smaller body): overlapping = false,
