@@ -880,14 +880,14 @@ bool smallSides(const ConvexPolyhedron& A, const ConvexPolyhedron& B, double tol
                 SmallFrames& fr, Integrator& integ, SideSums& sideA, SideSums& sideB) {
   constexpr uint64_t kEvery = ~uint64_t{0};
   const uint64_t planesB = restricted ? fr.nearB : kEvery;
-  // Vertices inside the other body (with the tolerance, or B's with the margin: a vertex
-  // counted that is not inside only forgoes the closure, or becomes c, where the check that c
-  // lies on every cutting plane still decides). With two or more the caps' planes have no
-  // common point (each face through one and not the other has an edge cut).
   // Both bodies' faces flat (the caps are taken to lie on the planes: a face whose vertices are
   // off its plane, a merged hull face, leaves ∂O open by that much, and V then moves with the
   // reference point; the order below, A's side first, keeps it where it was).
   const bool closure = gSmallOneSidedPath && A.faceFlatness <= tol && B.faceFlatness <= tol;
+  // Vertices inside the other body (with the tolerance, or B's with the margin: a vertex
+  // counted that is not inside only forgoes the closure, or becomes c, where the check that c
+  // lies on every cutting plane still decides). With two or more the caps' planes have no
+  // common point (each face through one and not the other has an edge cut).
   const int insideA = closure ? onlyZero(fr.outA, A.numVertices()) : -2;
   if (insideA != -2) {
     SmallCut cut;
