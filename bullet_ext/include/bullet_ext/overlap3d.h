@@ -98,7 +98,8 @@
 //
 // The kernel never allocates and never throws. Boxes' and small bodies' scratch is on the
 // stack (the largest frames GCC 12 reports with -fstack-usage at -O3: 6 KiB for two boxes,
-// 42 KiB for small bodies or a box with a small body, 30 KiB for crossed prisms);
+// 41 KiB for small bodies or a box with a small body and 1 KiB more in the call below it,
+// 29 KiB for crossed prisms);
 // large bodies use one fixed per-thread buffer sized by the capacity limits of polyhedron.h
 // (about 300 KiB, kept off the stack for threads with small stacks).
 #pragma once
